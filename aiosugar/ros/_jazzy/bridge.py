@@ -1,0 +1,103 @@
+"""The Jazzy ``RosBridge``: one rclpy context and one executor thread for the process."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any, TypeVar
+
+import rclpy
+from rclpy.context import Context
+from rclpy.lifecycle import LifecycleNode
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from ..abc import RosBridge
+from ..errors import BridgeClosedError
+from .executor import ExecutorKind, ExecutorThread
+from .inbox import Inbox
+from .lifecycle import JazzyLifecycleNode
+from .node import JazzyNode
+
+log = logging.getLogger("aiosugar.ros")
+
+_Node = TypeVar("_Node", bound=JazzyNode)
+
+
+class JazzyBridge(RosBridge):
+    """Owns a private rclpy ``Context`` (so it embeds beside other rclpy users) and the thread.
+
+    ``executor`` picks what runs in the thread: ``"events"`` (rclpy's C++ EventsExecutor, the
+    default: the fastest in ``benchmarks/``) or ``"single"`` (``SingleThreadedExecutor``).
+    rclpy's signal handlers are not installed: the application owns SIGINT/SIGTERM.
+    """
+
+    def __init__(self, *, domain_id: int | None = None, executor: ExecutorKind = "events",
+                 args: list[str] | None = None, stop_timeout: float = 5.0) -> None:
+        self._domain_id = domain_id
+        self._executor_kind: ExecutorKind = executor
+        self._args = args
+        self._stop_timeout = stop_timeout
+        self._context: Context | None = None
+        self._thread: ExecutorThread | None = None
+        self._inbox: Inbox | None = None
+        self._nodes: list[JazzyNode] = []
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None
+
+    async def start(self) -> None:
+        if self._thread is not None:
+            raise BridgeClosedError("bridge already started")
+        loop = asyncio.get_running_loop()
+        context = Context()
+        rclpy.init(args=self._args, context=context, domain_id=self._domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            thread = ExecutorThread(context, self._executor_kind, loop)
+        except BaseException:
+            context.shutdown()
+            raise
+        self._context, self._inbox, self._thread = context, Inbox(loop), thread
+        thread.start()
+
+    async def aclose(self) -> None:
+        thread, context = self._thread, self._context
+        if thread is None or context is None:
+            return
+        self._thread = None
+        try:
+            await thread.stop(self._stop_timeout)
+        finally:
+            for node in list(self._nodes):
+                node.destroy()
+            context.try_shutdown()
+            self._context = None
+
+    def create_node(self, name: str, namespace: str = "", **node_options: Any) -> JazzyNode:
+        thread, inbox = self._running()
+        rcl = Node(name, namespace=namespace or None, context=self._context, **node_options)
+        return self._register(JazzyNode(rcl, inbox, self._forget), thread)
+
+    def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None,
+                              **node_options: Any) -> JazzyLifecycleNode:
+        thread, inbox = self._running()
+        rcl = LifecycleNode(name, namespace=namespace or None, context=self._context, **node_options)
+        node = JazzyLifecycleNode(rcl, inbox, self._forget, hooks)
+        return self._register(node, thread)
+
+    def _register(self, node: _Node, thread: ExecutorThread) -> _Node:
+        self._nodes.append(node)
+        thread.add_node(node.rcl)
+        return node
+
+    def _forget(self, node: JazzyNode) -> None:
+        self._nodes.remove(node)
+        if self._thread is not None:
+            self._thread.remove_node(node.rcl)
+
+    def _running(self) -> tuple[ExecutorThread, Inbox]:
+        if self._thread is None or self._inbox is None:
+            raise BridgeClosedError("the ROS bridge is not running: use 'async with Bridge()' first")
+        return self._thread, self._inbox

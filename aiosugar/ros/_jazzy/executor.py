@@ -1,0 +1,79 @@
+"""The one thread per process that runs rclpy: it waits and takes, the loop does the rest."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import threading
+from typing import Literal
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+
+log = logging.getLogger("aiosugar.ros")
+
+ExecutorKind = Literal["events", "single"]
+
+# ``spin()`` of EventsExecutor is broken in rclpy 7.1.6 (100 % CPU, no callbacks); a loop of
+# ``spin_once`` with a timeout works. The timeout only bounds how long a stop request waits
+# if ``wake()`` is missed; it costs no CPU while idle.
+_SPIN_TIMEOUT_S = 1.0
+
+
+class ExecutorThread:
+    """Runs an rclpy executor until stopped; callbacks it runs only post to the loop's Inbox.
+
+    An exception escaping ``spin_once`` (a broken entity, a bug in rclpy) is logged and the thread
+    keeps serving the other entities.
+    """
+
+    def __init__(self, context: Context, kind: ExecutorKind, loop: asyncio.AbstractEventLoop) -> None:
+        if kind == "events":
+            self.executor = EventsExecutor(context=context)
+        elif kind == "single":
+            self.executor = SingleThreadedExecutor(context=context)
+        else:
+            raise ValueError(f"executor must be 'events' or 'single', not {kind!r}")
+        self.kind = kind
+        self._context = context
+        self._loop = loop
+        self._stopping = threading.Event()
+        self._stopped: asyncio.Future[None] = loop.create_future()
+        self._thread = threading.Thread(target=self._run, name="aiosugar-ros-executor", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def add_node(self, node: rclpy.node.Node) -> None:
+        self.executor.add_node(node)
+
+    def remove_node(self, node: rclpy.node.Node) -> None:
+        self.executor.remove_node(node)
+
+    async def stop(self, timeout: float) -> None:
+        """Stop spinning and join the thread without blocking the loop."""
+        self._stopping.set()
+        self.executor.wake()
+        try:
+            await asyncio.wait_for(asyncio.shield(self._stopped), timeout)
+        except TimeoutError:
+            raise TimeoutError(f"ROS executor thread did not stop within {timeout} s") from None
+        self._thread.join()  # it has signalled its exit: this returns at once
+
+    def _run(self) -> None:
+        try:
+            while not self._stopping.is_set() and self._context.ok():
+                try:
+                    self.executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
+                except ExternalShutdownException:
+                    break
+                except Exception:
+                    if self._stopping.is_set():
+                        break
+                    log.exception("rclpy executor raised; the executor thread keeps running")
+        finally:
+            with contextlib.suppress(RuntimeError):  # a closed loop has nobody waiting
+                self._loop.call_soon_threadsafe(self._stopped.set_result, None)

@@ -1,0 +1,118 @@
+"""Action goals on the loop: send, await the result, stream feedback, cancel."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections import deque
+from collections.abc import AsyncIterator
+from typing import Any
+
+from action_msgs.msg import GoalStatus
+from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
+
+from ..abc import GoalHandle as GoalHandleABC
+from ..errors import CallTimeoutError, GoalFailedError, GoalRejectedError
+from .futures import adopt
+from .inbox import Inbox
+from .services import wait_for_server
+
+log = logging.getLogger("aiosugar.ros")
+
+_FEEDBACK_BUFFER = 100
+
+
+class GoalHandle(GoalHandleABC):
+    """An accepted goal. Feedback is buffered (newest ``_FEEDBACK_BUFFER``) until read."""
+
+    def __init__(self, action: str, inbox: Inbox) -> None:
+        self.action = action
+        self.status = GoalStatus.STATUS_UNKNOWN
+        self._inbox = inbox
+        self._rcl: ClientGoalHandle | None = None
+        self._result: asyncio.Future[Any] | None = None
+        self._feedback: deque[Any] = deque(maxlen=_FEEDBACK_BUFFER)
+        self._feedback_ready = asyncio.Event()
+        self._ended = False
+
+    def on_feedback(self, feedback_msg: Any) -> None:
+        """Executor-thread feedback callback."""
+        self._inbox.post(self._push_feedback, feedback_msg.feedback)
+
+    def _push_feedback(self, feedback: Any) -> None:
+        self._feedback.append(feedback)
+        self._feedback_ready.set()
+
+    def accepted(self, rcl_handle: ClientGoalHandle) -> None:
+        self._rcl = rcl_handle
+        self.status = GoalStatus.STATUS_ACCEPTED
+        self._result = adopt(rcl_handle.get_result_async(), self._inbox)
+        self._result.add_done_callback(self._end)
+
+    def _end(self, _: asyncio.Future[Any]) -> None:
+        self._ended = True
+        self._feedback_ready.set()
+
+    async def result(self) -> Any:
+        assert self._result is not None
+        try:
+            response = await asyncio.shield(self._result)
+        except asyncio.CancelledError:
+            if not self._result.done():
+                log.info("task awaiting goal on '%s' was cancelled: cancelling the goal", self.action)
+                assert self._rcl is not None
+                self._rcl.cancel_goal_async()  # fire and forget: the awaiting task is gone
+            raise
+        self.status = response.status
+        if response.status != GoalStatus.STATUS_SUCCEEDED:
+            raise GoalFailedError(self.action, response.status, response.result)
+        return response.result
+
+    async def feedback(self) -> AsyncIterator[Any]:
+        while True:
+            while self._feedback:
+                yield self._feedback.popleft()
+            if self._ended:
+                return
+            self._feedback_ready.clear()
+            await self._feedback_ready.wait()
+
+    async def cancel(self, *, timeout: float | None = 5.0) -> bool:
+        try:
+            assert self._rcl is not None
+            response = await asyncio.wait_for(adopt(self._rcl.cancel_goal_async(), self._inbox), timeout)
+        except TimeoutError:
+            raise CallTimeoutError(
+                f"cancel of goal on '{self.action}' not answered within {timeout} s") from None
+        return len(response.goals_canceling) > 0
+
+
+async def send_goal(client: ActionClient, goal: Any, inbox: Inbox, timeout: float | None) -> GoalHandle:
+    """Send ``goal`` and return its handle once accepted (deadline covers finding the server)."""
+    loop = asyncio.get_running_loop()
+    start = loop.time()
+    name = client._action_name
+    await wait_for_server(client.server_is_ready, f"action server '{name}'", timeout)
+    handle = GoalHandle(name, inbox)
+    rcl_future = client.send_goal_async(goal, feedback_callback=handle.on_feedback)
+    acceptance = adopt(rcl_future, inbox)
+    remaining = None if timeout is None else max(0.0, timeout - (loop.time() - start))
+    try:
+        rcl_handle = await asyncio.wait_for(asyncio.shield(acceptance), remaining)
+    except (TimeoutError, asyncio.CancelledError) as exc:
+        # The goal may still be accepted later: cancel it then, so nothing runs unobserved.
+        acceptance.add_done_callback(_cancel_if_accepted)
+        if isinstance(exc, TimeoutError):
+            raise CallTimeoutError(
+                f"action server '{name}' did not answer the goal within {timeout} s") from None
+        raise
+    if not rcl_handle.accepted:
+        raise GoalRejectedError(f"action server '{name}' rejected the goal")
+    handle.accepted(rcl_handle)
+    return handle
+
+
+def _cancel_if_accepted(acceptance: asyncio.Future[Any]) -> None:
+    if not acceptance.cancelled() and acceptance.exception() is None and acceptance.result().accepted:
+        acceptance.result().cancel_goal_async()

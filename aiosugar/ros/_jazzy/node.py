@@ -1,0 +1,107 @@
+"""A ROS node whose entities deliver to the loop (the Jazzy implementation of ``RosNode``)."""
+
+from __future__ import annotations
+
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+from rclpy.action import ActionClient
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_services_default
+from rclpy.type_support import check_is_valid_srv_type
+
+from ..abc import GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
+from ..timers import LoopTimer
+from ..types import resolve_type
+from . import goals, services
+from .inbox import Inbox
+from .services import LoopService
+from .subscription import Subscription
+
+
+class JazzyNode(RosNode):
+    """Wraps an rclpy ``Node`` spun by the process's executor thread.
+
+    ``rcl`` is the rclpy node itself, for what the bridge does not wrap (parameters, logger,
+    clock); its callbacks run on the executor thread, so code that uses it directly must not
+    touch loop state from them.
+    """
+
+    def __init__(self, rcl: Node, inbox: Inbox, on_destroy: Callable[[JazzyNode], None]) -> None:
+        self.rcl = rcl
+        self.name = rcl.get_name()
+        self.namespace = rcl.get_namespace()
+        self._inbox = inbox
+        self._on_destroy = on_destroy
+        self._subscriptions: list[Subscription] = []
+        self._services: list[LoopService] = []
+        self._timers: list[LoopTimer] = []
+
+    @property
+    def fully_qualified_name(self) -> str:
+        return self.rcl.get_fully_qualified_name()
+
+    def subscribe(self, topic: str, msg_type: Any, qos: QoS = 10, *,
+                  handler: MessageHandler | None = None, buffer: int = 1000) -> Subscription:
+        cls = resolve_type(msg_type, "msg")
+        sub = Subscription(topic, handler, buffer, on_close=lambda: self._close_subscription(sub, rcl_sub))
+        post, deliver = self._inbox.post, sub.deliver
+        rcl_sub = self.rcl.create_subscription(cls, topic, lambda msg: post(deliver, msg), qos)
+        sub.topic = rcl_sub.topic_name
+        self._subscriptions.append(sub)
+        return sub
+
+    def _close_subscription(self, sub: Subscription, rcl_sub: Any) -> None:
+        self._subscriptions.remove(sub)
+        self.rcl.destroy_subscription(rcl_sub)
+
+    def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
+        return self.rcl.create_publisher(resolve_type(msg_type, "msg"), topic, qos)
+
+    def client(self, srv_type: Any, name: str, qos: QoS | None = None) -> Any:
+        return self.rcl.create_client(resolve_type(srv_type, "srv"), name,
+                                      qos_profile=qos or qos_profile_services_default)
+
+    async def call(self, client: Any, request: Any, *, timeout: float | None = 5.0) -> Any:
+        return await services.call(client, request, self._inbox, timeout)
+
+    def serve(self, srv_type: Any, name: str, handler: ServiceHandler,
+              qos: QoS | None = None) -> LoopService:
+        cls = resolve_type(srv_type, "srv")
+        check_is_valid_srv_type(cls)  # also loads the C type support the handle needs
+        profile: QoSProfile = qos or qos_profile_services_default
+        group = self.rcl.default_callback_group
+        with self.rcl.handle:
+            impl = _rclpy.Service(self.rcl.handle, cls, name, profile.get_c_qos_profile())
+        service = LoopService(impl, cls, name, handler, group, profile, self._inbox)
+        self.adopt_service(service)
+        return service
+
+    def adopt_service(self, service: LoopService) -> None:
+        """Register a loop-answered service with the node, as ``Node.create_service`` does."""
+        service.callback_group.add_entity(service)
+        self.rcl._services.append(service)
+        self._services.append(service)
+        self.rcl._wake_executor()
+
+    def action_client(self, action_type: Any, name: str) -> ActionClient:
+        return ActionClient(self.rcl, resolve_type(action_type, "action"), name)
+
+    async def send_goal(self, client: Any, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
+        return await goals.send_goal(client, goal, self._inbox, timeout)
+
+    def timer(self, period: float, callback: Callable[[], Awaitable[None] | None]) -> LoopTimer:
+        timer = LoopTimer(period, callback, name=f"timer of {self.fully_qualified_name}")
+        self._timers.append(timer)
+        return timer
+
+    def destroy(self) -> None:
+        for sub in list(self._subscriptions):
+            sub.close()
+        for service in self._services:
+            service.cancel_pending()
+        for timer in self._timers:
+            timer.cancel()
+        self._on_destroy(self)
+        self.rcl.destroy_node()

@@ -1,0 +1,124 @@
+"""Service clients awaited on the loop, and service servers answered on the loop."""
+
+from __future__ import annotations
+
+import asyncio
+import inspect
+import logging
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.client import Client
+from rclpy.service import Service
+
+from ..abc import ServiceHandler
+from ..errors import CallTimeoutError, ServiceUnavailableError
+from .futures import adopt
+from .inbox import Inbox
+
+log = logging.getLogger("aiosugar.ros")
+
+# Jazzy's rclpy exposes no graph-change event to Python, so finding a server is the one place the
+# bridge polls: with a backoff from 5 ms to 100 ms, bounded by the caller's deadline.
+_GRAPH_POLL_FIRST_S = 0.005
+_GRAPH_POLL_MAX_S = 0.1
+
+
+async def wait_for_server(is_ready: Callable[[], bool], what: str, timeout: float | None) -> None:
+    """Return once ``is_ready()``; raise :class:`ServiceUnavailableError` after ``timeout``."""
+    loop = asyncio.get_running_loop()
+    deadline = None if timeout is None else loop.time() + timeout
+    delay = _GRAPH_POLL_FIRST_S
+    while not is_ready():
+        if deadline is not None and loop.time() >= deadline:
+            raise ServiceUnavailableError(f"{what} is not available (waited {timeout} s)")
+        wait = delay if deadline is None else min(delay, max(0.0, deadline - loop.time()))
+        await asyncio.sleep(wait)
+        delay = min(delay * 2, _GRAPH_POLL_MAX_S)
+
+
+async def call(client: Client, request: Any, inbox: Inbox, timeout: float | None) -> Any:
+    """Send ``request`` on ``client`` and await the response within ``timeout`` seconds overall."""
+    if not isinstance(request, client.srv_type.Request):
+        raise TypeError(f"service '{client.srv_name}' takes a {client.srv_type.Request.__name__}, "
+                        f"not {type(request).__name__}")
+    loop = asyncio.get_running_loop()
+    start = loop.time()
+    await wait_for_server(client.service_is_ready, f"service '{client.srv_name}'", timeout)
+    rcl_future = client.call_async(request)
+    remaining = None if timeout is None else max(0.0, timeout - (loop.time() - start))
+    try:
+        return await asyncio.wait_for(adopt(rcl_future, inbox), remaining)
+    except TimeoutError:
+        raise CallTimeoutError(
+            f"service '{client.srv_name}' did not answer within {timeout} s") from None
+    finally:
+        if not rcl_future.done():
+            client.remove_pending_request(rcl_future)
+
+
+class _Deferred:
+    """Returned by the executor-thread callback instead of a response: the loop will answer."""
+
+    __slots__ = ("request",)
+
+    def __init__(self, request: Any, _response: Any = None) -> None:
+        self.request = request
+
+
+class LoopService(Service):
+    """An rclpy ``Service`` whose requests are answered by a handler on the loop.
+
+    The executor calls ``callback`` then ``send_response`` on its thread; here the callback only
+    wraps the request and ``send_response`` hands it, with its header, to the loop. The handler's
+    response is sent from the loop when it is ready, so an ``async def`` handler never holds the
+    executor thread. A handler that raises is logged and answered with a default response, so the
+    client is not left waiting for its deadline.
+    """
+
+    def __init__(self, service_impl: Any, srv_type: Any, srv_name: str, handler: ServiceHandler,
+                 callback_group: Any, qos_profile: Any, inbox: Inbox) -> None:
+        super().__init__(service_impl, srv_type, srv_name, _Deferred, callback_group, qos_profile)
+        self._handler = handler
+        self._inbox = inbox
+        self._tasks: set[asyncio.Task[None]] = set()
+
+    def send_response(self, response: Any, header: Any) -> None:
+        if isinstance(response, _Deferred):
+            self._inbox.post(self._answer, response.request, header)
+        else:
+            super().send_response(response, header)
+
+    def _answer(self, request: Any, header: Any) -> None:
+        if inspect.iscoroutinefunction(self._handler):
+            task = asyncio.get_running_loop().create_task(
+                self._answer_async(request, header), name=f"aiosugar-srv:{self.srv_name}")
+            self._tasks.add(task)
+            task.add_done_callback(self._tasks.discard)
+            return
+        try:
+            response = self._handler(request)
+        except Exception:
+            log.exception("handler of service '%s' raised; sending a default response", self.srv_name)
+            response = self.srv_type.Response()
+        self._respond(response, header)
+
+    async def _answer_async(self, request: Any, header: Any) -> None:
+        try:
+            response = await self._handler(request)  # type: ignore[misc]
+        except Exception:
+            log.exception("handler of service '%s' raised; sending a default response", self.srv_name)
+            response = self.srv_type.Response()
+        self._respond(response, header)
+
+    def _respond(self, response: Any, header: Any) -> None:
+        if not isinstance(response, self.srv_type.Response):
+            log.error("handler of service '%s' returned %r, not a %s; sending a default response",
+                      self.srv_name, response, self.srv_type.Response.__name__)
+            response = self.srv_type.Response()
+        super().send_response(response, header)
+
+    def cancel_pending(self) -> None:
+        """Cancel handlers still running (the node is being destroyed)."""
+        for task in list(self._tasks):
+            task.cancel()

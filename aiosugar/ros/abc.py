@@ -1,0 +1,137 @@
+"""The bridge interface: what the rest of aiosugar may ask of ROS, on the loop.
+
+Everything here is called from the process's asyncio loop and returns loop-side objects. One
+backend implements it today (``_jazzy``: an rclpy executor thread handing work to the loop); a
+future rclpy ``AsyncNode`` backend can replace it without touching callers.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import AsyncIterator, Awaitable, Callable
+from typing import Any
+
+#: A message handler run on the loop: ``def`` (called inline) or ``async def`` (awaited in order).
+MessageHandler = Callable[[Any], Awaitable[None] | None]
+#: A service handler run on the loop: takes the request, returns the response (``def`` or ``async def``).
+ServiceHandler = Callable[[Any], Awaitable[Any] | Any]
+#: A QoS profile or a history depth, as rclpy accepts.
+QoS = Any
+
+
+class Subscription(ABC):
+    """Messages of one topic, delivered on the loop (async iterator unless a handler was given)."""
+
+    topic: str
+    #: messages dropped because the loop-side buffer of an unread iterator was full
+    dropped: int
+
+    @abstractmethod
+    def __aiter__(self) -> AsyncIterator[Any]: ...
+
+    @abstractmethod
+    async def __anext__(self) -> Any: ...
+
+    @abstractmethod
+    def close(self) -> None:
+        """Stop delivery and destroy the ROS subscription."""
+
+
+class GoalHandle(ABC):
+    """An accepted action goal: result, feedback and cancellation are awaitable."""
+
+    action: str
+    #: last known ``action_msgs/msg/GoalStatus`` code
+    status: int
+
+    @abstractmethod
+    async def result(self) -> Any:
+        """The result message; raises ``GoalFailedError`` if aborted or canceled.
+
+        Cancelling the task that awaits this cancels the goal on the server.
+        """
+
+    @abstractmethod
+    def feedback(self) -> AsyncIterator[Any]:
+        """Feedback messages until the goal ends."""
+
+    @abstractmethod
+    async def cancel(self, *, timeout: float | None = 5.0) -> bool:
+        """Ask the server to cancel; True when it accepted the request."""
+
+
+class Timer(ABC):
+    """A periodic callback running as a loop task."""
+
+    period: float
+
+    @abstractmethod
+    def cancel(self) -> None: ...
+
+
+class RosNode(ABC):
+    """A ROS node whose entities deliver to the loop."""
+
+    name: str
+    namespace: str
+
+    @property
+    @abstractmethod
+    def fully_qualified_name(self) -> str: ...
+
+    @abstractmethod
+    def subscribe(self, topic: str, msg_type: Any, qos: QoS = 10, *,
+                  handler: MessageHandler | None = None, buffer: int = 1000) -> Subscription: ...
+
+    @abstractmethod
+    def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
+        """A publisher whose ``publish(msg)`` may be called from the loop (it does not block)."""
+
+    @abstractmethod
+    def client(self, srv_type: Any, name: str, qos: QoS | None = None) -> Any: ...
+
+    @abstractmethod
+    async def call(self, client: Any, request: Any, *, timeout: float | None = 5.0) -> Any:
+        """Send ``request`` and await the response; the deadline covers finding the server too."""
+
+    @abstractmethod
+    def serve(self, srv_type: Any, name: str, handler: ServiceHandler, qos: QoS | None = None) -> Any:
+        """Answer a service on the loop; the response is sent when the handler returns."""
+
+    @abstractmethod
+    def action_client(self, action_type: Any, name: str) -> Any: ...
+
+    @abstractmethod
+    async def send_goal(self, client: Any, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
+        """Send ``goal``; returns once accepted, raises ``GoalRejectedError`` if refused."""
+
+    @abstractmethod
+    def timer(self, period: float, callback: Callable[[], Awaitable[None] | None]) -> Timer: ...
+
+    @abstractmethod
+    def destroy(self) -> None: ...
+
+
+class RosBridge(ABC):
+    """One per process: owns the ROS context and the executor thread, hands work to the loop."""
+
+    @abstractmethod
+    async def start(self) -> None:
+        """Init ROS and start delivering to the running loop."""
+
+    @abstractmethod
+    async def aclose(self) -> None:
+        """Stop the executor thread, destroy every node, shut the context down."""
+
+    @abstractmethod
+    def create_node(self, name: str, namespace: str = "") -> RosNode: ...
+
+    @abstractmethod
+    def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None) -> Any: ...
+
+    async def __aenter__(self) -> RosBridge:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc_info: object) -> None:
+        await self.aclose()

@@ -1,0 +1,41 @@
+"""Exceptions raised by the ROS bridge at the caller, on the loop."""
+
+from __future__ import annotations
+
+
+class BridgeError(Exception):
+    """Base class of every error the bridge raises."""
+
+
+class BridgeClosedError(BridgeError, RuntimeError):
+    """The bridge is not running (not started yet, or already closed)."""
+
+
+class UnknownTypeError(BridgeError, ValueError):
+    """A message, service or action type name that resolves to no installed interface."""
+
+
+class ServiceUnavailableError(BridgeError, TimeoutError):
+    """No server answered for a service or action name before the deadline."""
+
+
+class CallTimeoutError(BridgeError, TimeoutError):
+    """A request was sent but its response did not arrive before the deadline."""
+
+
+class GoalRejectedError(BridgeError):
+    """The action server refused the goal."""
+
+
+class GoalFailedError(BridgeError):
+    """The goal ended without success (aborted or canceled); ``status`` and ``result`` say how."""
+
+    def __init__(self, action: str, status: int, result: object) -> None:
+        self.action = action
+        self.status = status
+        self.result = result
+        super().__init__(f"goal on '{action}' ended with status {_STATUS_NAMES.get(status, status)}")
+
+
+_STATUS_NAMES = {0: "UNKNOWN", 1: "ACCEPTED", 2: "EXECUTING", 3: "CANCELING", 4: "SUCCEEDED",
+                 5: "CANCELED", 6: "ABORTED"}

@@ -1,0 +1,52 @@
+"""Periodic callbacks as loop tasks (no ROS timer, no executor thread involved)."""
+
+from __future__ import annotations
+
+import asyncio
+import inspect
+import logging
+import math
+from collections.abc import Awaitable, Callable
+
+from .abc import Timer
+
+log = logging.getLogger("aiosugar.ros")
+
+
+class LoopTimer(Timer):
+    """Calls ``callback`` every ``period`` seconds of loop (monotonic) time.
+
+    Ticks are on a fixed grid from the start, so they do not drift; a callback that overruns makes
+    the timer skip the missed ticks (logged at debug) rather than fire a burst. ``async def``
+    callbacks are awaited, so ticks of one timer never overlap. An exception is logged and the
+    timer keeps ticking.
+    """
+
+    def __init__(self, period: float, callback: Callable[[], Awaitable[None] | None],
+                 name: str = "timer") -> None:
+        if not period > 0 or math.isinf(period):
+            raise ValueError(f"timer period must be a positive number of seconds, not {period!r}")
+        self.period = period
+        self._callback = callback
+        self._name = name
+        self._task = asyncio.get_running_loop().create_task(self._run(), name=f"aiosugar-{name}")
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        start = loop.time()
+        tick = 1
+        while True:
+            await asyncio.sleep(max(0.0, start + tick * self.period - loop.time()))
+            try:
+                result = self._callback()
+                if inspect.isawaitable(result):
+                    await result
+            except Exception:
+                log.exception("%s callback raised; the timer keeps running", self._name)
+            behind = int((loop.time() - start) / self.period)
+            if behind > tick:
+                log.debug("%s overran: %d tick(s) skipped", self._name, behind - tick)
+            tick = max(tick, behind) + 1
+
+    def cancel(self) -> None:
+        self._task.cancel()

@@ -1,0 +1,16 @@
+# Outcome of one action run, published on the owner's trace topic.
+# Event that triggered the run ("" when the action was executed directly).
+string event
+# Reception id of the trigger (unique per message on the owner's blackboard).
+string trigger_id
+# Action name (qualified method name).
+string action
+# Fully qualified name of the node that ran the action.
+string owner
+builtin_interfaces/Time start
+builtin_interfaces/Time end
+bool success
+# JSON of the returned value when success is true, else of the error
+# ({"type": ..., "message": ...}).
+string result_json
+string error_json
