@@ -1,0 +1,103 @@
+"""Test harness: one claimed ROS domain per run, loopback only, fast discovery, real processes."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import AsyncIterator, Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from aiosugar.ros.domain import claim_domain
+
+# Set before anything initialises ROS, so every node and child process of this run inherits it.
+_CLAIM = claim_domain()
+os.environ.update(_CLAIM.env())
+
+PEERS = Path(__file__).parent / "peers"
+_READY_TIMEOUT_S = 30.0
+_STOP_TIMEOUT_S = 5.0
+
+
+def pytest_report_header() -> str:
+    return f"ROS_DOMAIN_ID={_CLAIM.domain_id} (claimed), discovery LOCALHOST, fast-discovery profile"
+
+
+@pytest.fixture
+async def ros() -> AsyncIterator[object]:
+    from aiosugar.ros import Bridge
+
+    async with Bridge() as bridge:
+        yield bridge
+
+
+class Peer:
+    """A real ROS process of the tests (``tests/peers/<script>``), ended by PID."""
+
+    def __init__(self, script: str, *args: str) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, str(PEERS / script), *args],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.lines: list[str] = []
+
+    def wait_for_line(self, prefix: str, timeout: float = _READY_TIMEOUT_S) -> str:
+        """Block until the peer prints a line starting with ``prefix`` (its readiness signal)."""
+        deadline = time.monotonic() + timeout
+        assert self.proc.stdout is not None
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                break
+            line = self.proc.stdout.readline()
+            if not line:
+                raise RuntimeError(f"peer exited ({self.proc.wait()}): {self.proc.stderr.read()}")
+            self.lines.append(line.rstrip("\n"))
+            if line.startswith(prefix):
+                return line.rstrip("\n")
+        raise TimeoutError(f"peer printed no '{prefix}' line within {timeout} s")
+
+    def stop(self) -> int:
+        """SIGINT, then SIGKILL after a grace period; returns the exit code."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(_STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        for stream in (self.proc.stdout, self.proc.stderr):
+            if stream is not None:
+                stream.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def peer() -> Iterator[Callable[..., Peer]]:
+    """Start peers with ``peer("script.py", *args)``; each is ended when the test ends."""
+    started: list[Peer] = []
+
+    def start(script: str, *args: str) -> Peer:
+        p = Peer(script, *args)
+        started.append(p)
+        p.wait_for_line("ready")
+        return p
+
+    yield start
+    for p in started:
+        p.stop()
+
+
+@pytest.fixture(scope="module")
+def servers() -> Iterator[Peer]:
+    """One ``servers.py`` peer per module: Trigger services and a Fibonacci action server."""
+    p = Peer("servers.py")
+    try:
+        p.wait_for_line("ready")
+        yield p
+    finally:
+        p.stop()
