@@ -4,6 +4,7 @@ import asyncio
 
 import pytest
 from action_msgs.msg import GoalStatus, GoalStatusArray
+from rclpy.qos import qos_profile_action_status_default
 from test_msgs.action import Fibonacci
 
 from aiosugar.ros import Bridge, GoalFailedError, GoalRejectedError, ServiceUnavailableError
@@ -50,15 +51,24 @@ async def test_cancelling_the_awaiting_task_cancels_the_goal(ros: Bridge, server
             if ours and status.status == GoalStatus.STATUS_CANCELED:
                 canceled.set()
 
-    node.subscribe(f"{ACTION}/_action/status", GoalStatusArray, 10, handler=on_status)
+    # transient-local like the server's status publisher: a late match still gets the latest array
+    node.subscribe(f"{ACTION}/_action/status", GoalStatusArray, qos_profile_action_status_default,
+                   handler=on_status)
     client = node.action_client(Fibonacci, ACTION)
-    goal = await node.send_goal(client, Fibonacci.Goal(order=200), timeout=10)
+    accepted: asyncio.Future = asyncio.get_running_loop().create_future()
+
+    async def navigate() -> object:  # a recipe task that owns the goal
+        goal = await node.send_goal(client, Fibonacci.Goal(order=200), timeout=10)
+        accepted.set_result(goal)
+        return await goal.result()
+
+    task = asyncio.create_task(navigate())
+    goal = await asyncio.wait_for(accepted, 10)
     goal_ids.append(bytes(goal._rcl.goal_id.uuid))
-    waiter = asyncio.create_task(goal.result())
     await anext(goal.feedback())  # the goal is executing
-    waiter.cancel()
+    task.cancel()
     with pytest.raises(asyncio.CancelledError):
-        await waiter
+        await task
     await asyncio.wait_for(canceled.wait(), 10)
 
 

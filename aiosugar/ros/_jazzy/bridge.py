@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import logging
 from typing import Any, TypeVar
 
 import rclpy
@@ -18,8 +17,6 @@ from .executor import ExecutorKind, ExecutorThread
 from .inbox import Inbox
 from .lifecycle import JazzyLifecycleNode
 from .node import JazzyNode
-
-log = logging.getLogger("aiosugar.ros")
 
 _Node = TypeVar("_Node", bound=JazzyNode)
 

@@ -35,6 +35,7 @@ class GoalHandle(GoalHandleABC):
         self._feedback: deque[Any] = deque(maxlen=_FEEDBACK_BUFFER)
         self._feedback_ready = asyncio.Event()
         self._ended = False
+        self._cancelling: asyncio.Task[None] | None = None
 
     def on_feedback(self, feedback_msg: Any) -> None:
         """Executor-thread feedback callback."""
@@ -61,13 +62,20 @@ class GoalHandle(GoalHandleABC):
         except asyncio.CancelledError:
             if not self._result.done():
                 log.info("task awaiting goal on '%s' was cancelled: cancelling the goal", self.action)
-                assert self._rcl is not None
-                self._rcl.cancel_goal_async()  # fire and forget: the awaiting task is gone
+                self._cancelling = asyncio.get_running_loop().create_task(self._cancel_unobserved())
             raise
         self.status = response.status
         if response.status != GoalStatus.STATUS_SUCCEEDED:
             raise GoalFailedError(self.action, response.status, response.result)
         return response.result
+
+    async def _cancel_unobserved(self) -> None:
+        """Cancel on behalf of a task that stopped awaiting; the outcome can only be logged."""
+        try:
+            if not await self.cancel():
+                log.warning("server of '%s' refused to cancel the abandoned goal", self.action)
+        except Exception:
+            log.exception("cancelling the abandoned goal on '%s' failed", self.action)
 
     async def feedback(self) -> AsyncIterator[Any]:
         while True:

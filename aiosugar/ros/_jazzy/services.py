@@ -99,17 +99,19 @@ class LoopService(Service):
         try:
             response = self._handler(request)
         except Exception:
-            log.exception("handler of service '%s' raised; sending a default response", self.srv_name)
-            response = self.srv_type.Response()
+            response = self._handler_failed()
         self._respond(response, header)
 
     async def _answer_async(self, request: Any, header: Any) -> None:
         try:
             response = await self._handler(request)  # type: ignore[misc]
         except Exception:
-            log.exception("handler of service '%s' raised; sending a default response", self.srv_name)
-            response = self.srv_type.Response()
+            response = self._handler_failed()
         self._respond(response, header)
+
+    def _handler_failed(self) -> Any:
+        log.exception("handler of service '%s' raised; sending a default response", self.srv_name)
+        return self.srv_type.Response()
 
     def _respond(self, response: Any, header: Any) -> None:
         if not isinstance(response, self.srv_type.Response):

@@ -50,7 +50,7 @@ class Subscription(SubscriptionABC):
             try:
                 self._handler(msg)
             except Exception:
-                log.exception("handler of topic '%s' raised; the subscription keeps running", self.topic)
+                self._handler_failed()
             return
         if len(self._buffer) >= self._maxlen:
             self._buffer.popleft()
@@ -80,7 +80,10 @@ class Subscription(SubscriptionABC):
             try:
                 await handler(msg)  # type: ignore[misc]
             except Exception:
-                log.exception("handler of topic '%s' raised; the subscription keeps running", self.topic)
+                self._handler_failed()
+
+    def _handler_failed(self) -> None:
+        log.exception("handler of topic '%s' raised; the subscription keeps running", self.topic)
 
     async def _iterate(self) -> Any:
         while True:
