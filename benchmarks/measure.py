@@ -1,0 +1,142 @@
+"""The measurement shared by every case: a case only wires ROS messages to ``Receiver.on_msg``."""
+
+from __future__ import annotations
+
+import resource
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from benchmarks.publisher import LocalPublisher, Publisher, RemotePublisher
+from benchmarks.rosenv import TOPIC
+from benchmarks.stats import latency_summary
+
+IDLE_SUBSCRIPTIONS = 10
+_POLL_S = 0.01
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Sample counts and rates of one case."""
+
+    latency_samples: int = 2500
+    latency_rate: float = 500.0
+    steps: tuple[int, ...] = (1000, 2000, 5000, 10000, 15000, 20000, 25000, 30000)
+    step_seconds: float = 2.0
+    #: zero loss means everything arrived within this long after the publisher stopped
+    drain_seconds: float = 1.0
+    idle_seconds: float = 5.0
+
+    def quick(self) -> Plan:
+        return replace(self, latency_samples=500, step_seconds=0.5, idle_seconds=1.5)
+
+    def with_low_steps(self) -> Plan:
+        """For a design that cannot keep up with 500 Hz: start the steps at 100 msg/s."""
+        return replace(self, steps=(100, 250, 500, *self.steps))
+
+
+class Receiver:
+    """Records the publish→callback latency of every message its ``on_msg`` is given."""
+
+    def __init__(self) -> None:
+        self.latencies: list[float] = []
+
+    def on_msg(self, msg: Any) -> None:
+        self.latencies.append(time.monotonic() - msg.data)  # list.append: safe from any thread
+
+    def take(self) -> list[float]:
+        """The latencies recorded so far; start a new record."""
+        taken, self.latencies = self.latencies, []
+        return taken
+
+    def wait_for(self, count: int, timeout: float) -> int:
+        """Wait until ``count`` messages arrived or ``timeout`` s passed; the number arrived."""
+        deadline = time.monotonic() + timeout
+        while len(self.latencies) < count and time.monotonic() < deadline:
+            time.sleep(_POLL_S)
+        return len(self.latencies)
+
+    def settle(self, quiet: float = 0.5, timeout: float = 5.0) -> None:
+        """Wait until no message arrived for ``quiet`` s (late ones from a lossy burst)."""
+        deadline = time.monotonic() + timeout
+        seen, since = len(self.latencies), time.monotonic()
+        while time.monotonic() - since < quiet and time.monotonic() < deadline:
+            time.sleep(_POLL_S)
+            if len(self.latencies) != seen:
+                seen, since = len(self.latencies), time.monotonic()
+
+
+@dataclass
+class Job:
+    """What a case measures; ``run`` is called in a plain thread while ROS delivers to ``receiver``."""
+
+    plan: Plan
+    cross: bool = False
+    idle: bool = False
+    receiver: Receiver = field(default_factory=Receiver)
+
+    @property
+    def topics(self) -> list[str]:
+        return [f"{TOPIC}_{i}" for i in range(IDLE_SUBSCRIPTIONS)] if self.idle else [TOPIC]
+
+    def run(self, make_local_publisher: Callable[[], Any]) -> dict[str, Any]:
+        """Measure; ``make_local_publisher`` makes a ``TOPIC`` publisher in the measured process."""
+        if self.idle:
+            return {"idle_cpu_pct": idle_cpu_percent(self.plan.idle_seconds),
+                    "subscriptions": len(self.topics)}
+        publisher = RemotePublisher() if self.cross else LocalPublisher(make_local_publisher())
+        try:
+            return measure(self.receiver, publisher, self.plan)
+        finally:
+            publisher.close()
+
+
+def burst(receiver: Receiver, publisher: Publisher, rate: float, count: int,
+          drain: float) -> dict[str, Any]:
+    """Publish ``count`` messages at ``rate``; count what arrived within ``drain`` s after."""
+    receiver.take()
+    cpu, wall = _cpu_seconds(), time.monotonic()
+    sent, elapsed = publisher.send(rate, count)
+    received = receiver.wait_for(sent, drain)
+    cpu, wall = _cpu_seconds() - cpu, time.monotonic() - wall
+    result = {"rate": rate, "sent": sent, "received": received, "lost": sent - received,
+              "achieved_rate": round(sent / elapsed), "cpu_pct": round(100 * cpu / wall, 1)}
+    if received < sent:
+        receiver.settle()
+    return result
+
+
+def measure(receiver: Receiver, publisher: Publisher, plan: Plan) -> dict[str, Any]:
+    """Latency at ``plan.latency_rate``, then throughput steps until the first loss."""
+    warmup = burst(receiver, publisher, 100.0, 50, drain=5.0)
+    latency = burst(receiver, publisher, plan.latency_rate, plan.latency_samples, drain=3.0)
+    samples = receiver.take()
+    steps: list[dict[str, Any]] = []
+    for rate in plan.steps:
+        steps.append(burst(receiver, publisher, rate, round(rate * plan.step_seconds), plan.drain_seconds))
+        if steps[-1]["lost"]:
+            break
+    passed = [step for step in steps if not step["lost"]]
+    return {
+        "latency": {**latency_summary(samples), "rate": plan.latency_rate, "sent": latency["sent"],
+                    "lost": latency["lost"], "cpu_pct": latency["cpu_pct"]},
+        "warmup_lost": warmup["lost"],
+        "zero_loss_rate": passed[-1]["rate"] if passed else 0,
+        "zero_loss_achieved_rate": passed[-1]["achieved_rate"] if passed else 0,
+        "first_lossy_step": steps[-1] if steps and steps[-1]["lost"] else None,
+        "steps": steps,
+    }
+
+
+def idle_cpu_percent(seconds: float) -> float:
+    """CPU time of this process (all threads) over ``seconds`` of wall time, in %."""
+    time.sleep(0.5)  # let start-up work (discovery announcements) pass
+    cpu, wall = _cpu_seconds(), time.monotonic()
+    time.sleep(seconds)
+    return round(100 * (_cpu_seconds() - cpu) / (time.monotonic() - wall), 2)
+
+
+def _cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)  # µs resolution (os.times ticks at 10 ms)
+    return usage.ru_utime + usage.ru_stime
