@@ -7,9 +7,10 @@ coroutine callbacks (Jazzy's MultiThreadedExecutor busy-loops and can starve its
 """
 
 import rclpy
+from lifetime import until_interrupted
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 from std_srvs.srv import Trigger
@@ -66,13 +67,8 @@ def main() -> None:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print("ready", flush=True)
-    try:
+    with until_interrupted(node):
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

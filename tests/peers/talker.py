@@ -3,7 +3,7 @@
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from lifetime import until_interrupted
 from std_msgs.msg import Float64
 
 
@@ -13,18 +13,13 @@ def main() -> None:
     node = rclpy.create_node("talker", namespace="peer")
     pub = node.create_publisher(Float64, topic, 1000)
     print("ready", flush=True)
-    try:
+    with until_interrupted(node):
         while pub.get_subscription_count() == 0:
             rclpy.spin_once(node, timeout_sec=0.01)
         for i in range(count):
             pub.publish(Float64(data=float(i)))
         print("sent", count, flush=True)
         rclpy.spin(node)  # stay up (stopped by SIGINT) so reliable delivery completes
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 if __name__ == "__main__":
