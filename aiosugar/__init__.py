@@ -3,7 +3,27 @@
 from __future__ import annotations
 
 from . import ros
+from .action import Action, MissingTriggerData
+from .conditions import Condition, MsgPath
+from .engine import EventEngine
+from .events import Event
+from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
 from .ros import Bridge
+from .topics import Topic
 
-__all__ = ["Bridge", "ros"]
+__all__ = [
+    "Action",
+    "ActionOutcome",
+    "Bridge",
+    "Condition",
+    "Event",
+    "EventEngine",
+    "EventRun",
+    "EventStats",
+    "MissingTriggerData",
+    "MsgPath",
+    "Topic",
+    "Trigger",
+    "ros",
+]
 __version__ = "0.1.0"

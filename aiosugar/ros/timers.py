@@ -6,11 +6,29 @@ import asyncio
 import inspect
 import logging
 import math
-from collections.abc import Awaitable, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable
 
 from .abc import Timer
 
 log = logging.getLogger("aiosugar.ros")
+
+
+async def ticks(period: float, name: str = "timer") -> AsyncIterator[int]:
+    """Yield the tick number every ``period`` seconds of monotonic loop time, on a fixed grid.
+
+    The grid does not drift; when the consumer overruns, the missed ticks are skipped (logged at
+    debug) rather than delivered as a burst. Works under any asyncio-based loop (anyio included).
+    """
+    loop = asyncio.get_running_loop()
+    start = loop.time()
+    tick = 1
+    while True:
+        await asyncio.sleep(max(0.0, start + tick * period - loop.time()))
+        yield tick
+        behind = int((loop.time() - start) / period)
+        if behind > tick:
+            log.debug("%s overran: %d tick(s) skipped", name, behind - tick)
+        tick = max(tick, behind) + 1
 
 
 class LoopTimer(Timer):
@@ -32,21 +50,13 @@ class LoopTimer(Timer):
         self._task = asyncio.get_running_loop().create_task(self._run(), name=f"aiosugar-{name}")
 
     async def _run(self) -> None:
-        loop = asyncio.get_running_loop()
-        start = loop.time()
-        tick = 1
-        while True:
-            await asyncio.sleep(max(0.0, start + tick * self.period - loop.time()))
+        async for _ in ticks(self.period, self._name):
             try:
                 result = self._callback()
                 if inspect.isawaitable(result):
                     await result
             except Exception:
                 log.exception("%s callback raised; the timer keeps running", self._name)
-            behind = int((loop.time() - start) / self.period)
-            if behind > tick:
-                log.debug("%s overran: %d tick(s) skipped", self._name, behind - tick)
-            tick = max(tick, behind) + 1
 
     def cancel(self) -> None:
         self._task.cancel()

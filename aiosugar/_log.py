@@ -1,0 +1,29 @@
+"""Rate-limited logging: an error repeating at 100 Hz is reported, not flooded."""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+
+class RateLimitedLog:
+    """At most one record per ``key`` every ``period`` seconds; the next says how many were skipped."""
+
+    def __init__(self, logger: logging.Logger, period: float = 5.0) -> None:
+        self._logger = logger
+        self._period = period
+        self._last: dict[str, float] = {}
+        self._skipped: dict[str, int] = {}
+
+    def log(self, level: int, key: str, msg: str, *args: Any, exc_info: Any = None) -> None:
+        now = time.monotonic()
+        last = self._last.get(key)
+        if last is not None and now - last < self._period:
+            self._skipped[key] = self._skipped.get(key, 0) + 1
+            return
+        self._last[key] = now
+        skipped = self._skipped.pop(key, 0)
+        if skipped:
+            msg = f"{msg} ({skipped} similar message(s) in the last {self._period:g} s not shown)"
+        self._logger.log(level, msg, *args, exc_info=exc_info)

@@ -1,0 +1,91 @@
+"""Actions: what an event runs — a sync or ``async def`` callable with static and dynamic arguments."""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from .conditions import MsgPath, resolve_path
+from .topics import Topic
+
+
+class MissingTriggerData(LookupError):
+    """A dynamic argument's topic had no valid message in the trigger's data."""
+
+
+class Action:
+    """``method(*args, **kwargs)`` run when an event fires.
+
+    Arguments that are message paths (``Action(notify, args=(battery.msg.data,))``) are dynamic:
+    each run fills them from the trigger's data (the latest valid message of that topic when the
+    event fired). If that topic has no valid message, the run is an error outcome
+    (``MissingTriggerData``); the arguments are never shifted. ``timeout`` (seconds) bounds one run.
+    The argument list is checked against the method's signature at build time.
+    """
+
+    def __init__(self, method: Callable[..., Any], args: Any = (), kwargs: Mapping[str, Any] | None = None,
+                 *, timeout: float | None = None, name: str | None = None) -> None:
+        if not callable(method):
+            raise TypeError(f"an action needs a callable, not {method!r}")
+        self.method = method
+        self.args: tuple[Any, ...] = tuple(args) if isinstance(args, list | tuple) else (args,)
+        self.kwargs: dict[str, Any] = dict(kwargs or {})
+        self.name = name or _qualified_name(method)
+        if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, int | float)
+                                    or not timeout > 0 or math.isinf(timeout)):
+            raise ValueError(f"action '{self.name}': timeout must be a positive number of seconds, "
+                             f"not {timeout!r}")
+        self.timeout = timeout
+        self.is_async = _is_async(method)
+        self._check_signature()
+
+    def topics(self) -> tuple[Topic, ...]:
+        """Topics the dynamic arguments read."""
+        paths = [value for value in (*self.args, *self.kwargs.values()) if isinstance(value, MsgPath)]
+        return tuple(dict.fromkeys(path.topic_ for path in paths))
+
+    def bind(self, data: Mapping[str, Any]) -> tuple[tuple[Any, ...], dict[str, Any]]:
+        """Arguments for one run; ``data`` maps topic names to the trigger's messages."""
+        args = tuple(self._fill(value, data) for value in self.args)
+        kwargs = {key: self._fill(value, data) for key, value in self.kwargs.items()}
+        return args, kwargs
+
+    def _fill(self, value: Any, data: Mapping[str, Any]) -> Any:
+        if not isinstance(value, MsgPath):
+            return value
+        msg = data.get(value.topic_.name)
+        found, filled = (False, None) if msg is None else resolve_path(msg, value.path_)
+        if not found:
+            raise MissingTriggerData(f"action '{self.name}': no valid message on '{value.topic_.name}' "
+                                     f"for argument {value!r}")
+        return filled
+
+    def _check_signature(self) -> None:
+        try:
+            signature = inspect.signature(self.method)
+        except (TypeError, ValueError):
+            return
+        try:
+            signature.bind(*self.args, **self.kwargs)
+        except TypeError as exc:
+            raise TypeError(f"action '{self.name}': arguments do not match {signature}: {exc}") from None
+
+    def __repr__(self) -> str:
+        return f"Action({self.name})"
+
+
+def _is_async(method: Callable[..., Any]) -> bool:
+    while isinstance(method, functools.partial):
+        method = method.func
+    if inspect.iscoroutinefunction(method):
+        return True
+    return not inspect.isroutine(method) and inspect.iscoroutinefunction(type(method).__call__)
+
+
+def _qualified_name(method: Callable[..., Any]) -> str:
+    while isinstance(method, functools.partial):
+        method = method.func
+    return getattr(method, "__qualname__", None) or getattr(method, "__name__", None) or repr(method)

@@ -1,0 +1,48 @@
+"""The per-owner blackboard: the latest message of every watched topic, with its reception."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True, slots=True)
+class Entry:
+    """One reception: the message, when it arrived (monotonic seconds) and a unique id."""
+
+    msg: Any
+    stamp: float
+    reception: int
+
+
+class Blackboard:
+    """Topic key → latest ``Entry``. Owned by one loop: a single writer, so no locks.
+
+    Expiration is lazy: an entry older than the longest ``data_timeout`` any reader registered for
+    its key is dropped when next looked up (readers also apply their own, shorter, TTLs).
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[str, Entry] = {}
+        self._ttl: dict[str, float] = {}
+        self._receptions = itertools.count(1)
+
+    def watch(self, key: str, ttl: float) -> None:
+        """Register a reader of ``key`` whose data expires after ``ttl`` seconds."""
+        self._ttl[key] = max(ttl, self._ttl.get(key, 0.0))
+
+    def put(self, key: str, msg: Any, now: float) -> Entry:
+        entry = Entry(msg, now, next(self._receptions))
+        self._entries[key] = entry
+        return entry
+
+    def get(self, key: str, now: float) -> Entry | None:
+        entry = self._entries.get(key)
+        if entry is not None and now - entry.stamp > self._ttl.get(key, float("inf")):
+            del self._entries[key]
+            return None
+        return entry
+
+    def __len__(self) -> int:
+        return len(self._entries)

@@ -1,0 +1,363 @@
+"""Conditions over topic data: the ``topic.msg.<path>`` builder, the condition tree, its JSON.
+
+``battery.msg.data < 10.0`` builds a ``Leaf``; ``&``, ``|`` and ``~`` combine conditions (and
+topics, as presence leaves). Paths and reference values are checked at build time against the
+message definition, so a typo fails where it is written, with the available fields in the error.
+Python's ``and``/``or``/``not`` and chained comparisons cannot build trees: conditions refuse
+``bool()`` so those mistakes raise instead of silently keeping one operand.
+"""
+
+from __future__ import annotations
+
+import array
+import json
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .fields import FieldType, message_type, step
+from .operators import CONTAINS, EQUALITY, LIST_MEMBERSHIP, MEMBERSHIP, OPERATORS, ORDERING
+from .topics import Topic
+
+#: Version of the JSON produced by ``to_json``; ``from_json`` refuses others.
+JSON_VERSION = 1
+_NO_TRUTH = ("has no truth value: combine conditions with &, | and ~ (Python's and/or/not and chained "
+             "comparisons such as 1 < x < 5 cannot build conditions)")
+
+
+class Condition:
+    """A boolean expression over the latest valid messages of some topics."""
+
+    __slots__ = ()
+
+    def __and__(self, other: Condition | Topic) -> Condition:
+        return AllOf((*_flat(self, AllOf), *_flat(_operand(other, "&"), AllOf)))
+
+    def __or__(self, other: Condition | Topic) -> Condition:
+        return AnyOf((*_flat(self, AnyOf), *_flat(_operand(other, "|"), AnyOf)))
+
+    def __invert__(self) -> Condition:
+        return Not(self)
+
+    def __bool__(self) -> bool:
+        raise TypeError(f"a Condition {_NO_TRUTH}")
+
+    def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
+        """Value over ``view`` (topic name → blackboard entry); raises if an operator does."""
+        raise NotImplementedError
+
+    def leaves(self) -> Iterator[Leaf]:
+        raise NotImplementedError
+
+    def topics(self) -> tuple[Topic, ...]:
+        """The topics involved, without repeats, in order of appearance."""
+        return tuple(dict.fromkeys(leaf.topic for leaf in self.leaves()))
+
+    def to_dict(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def to_json(self) -> str:
+        return json.dumps({"version": JSON_VERSION, "condition": self.to_dict()})
+
+    @staticmethod
+    def from_json(text: str) -> Condition:
+        data = json.loads(text)
+        if not isinstance(data, dict) or data.get("version") != JSON_VERSION:
+            raise ValueError(f"condition JSON must be version {JSON_VERSION}: {text[:200]!r}")
+        return condition_from_dict(data["condition"])
+
+
+@dataclass(frozen=True)
+class Leaf(Condition):
+    """``op(value at path, ref)``; with ``op`` None, true when the topic has valid data.
+
+    A leaf whose topic has no valid entry (never received, older than its ``data_timeout``, or
+    already processed by the event) is False, so its negation is True.
+    """
+
+    topic: Topic
+    path: tuple[str | int, ...]
+    op: str | None
+    ref: Any
+
+    def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
+        entry = view.get(self.topic.name)
+        if entry is None or now - entry.stamp > self.topic.data_timeout:
+            return False
+        found, value = resolve_path(entry.msg, self.path)
+        if not found:
+            return False
+        if self.op is None:
+            return True
+        return OPERATORS[self.op](value, self.ref)
+
+    def leaves(self) -> Iterator[Leaf]:
+        yield self
+
+    def to_dict(self) -> dict[str, Any]:
+        try:
+            json.dumps(self.ref)
+        except TypeError:
+            raise TypeError(f"condition on {_where(self.topic, self.path)}: reference {self.ref!r} "
+                            "is not JSON-serialisable") from None
+        return {"kind": "leaf", "topic": self.topic.to_dict(), "path": list(self.path), "op": self.op,
+                "ref": self.ref}
+
+
+@dataclass(frozen=True)
+class AllOf(Condition):
+    children: tuple[Condition, ...]
+
+    def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
+        return all(child.evaluate(view, now) for child in self.children)
+
+    def leaves(self) -> Iterator[Leaf]:
+        for child in self.children:
+            yield from child.leaves()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "all", "of": [child.to_dict() for child in self.children]}
+
+
+@dataclass(frozen=True)
+class AnyOf(Condition):
+    children: tuple[Condition, ...]
+
+    def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
+        return any(child.evaluate(view, now) for child in self.children)
+
+    def leaves(self) -> Iterator[Leaf]:
+        for child in self.children:
+            yield from child.leaves()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "any", "of": [child.to_dict() for child in self.children]}
+
+
+@dataclass(frozen=True)
+class Not(Condition):
+    child: Condition
+
+    def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
+        return not self.child.evaluate(view, now)
+
+    def leaves(self) -> Iterator[Leaf]:
+        yield from self.child.leaves()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "not", "of": [self.child.to_dict()]}
+
+
+def condition_from_dict(data: Any) -> Condition:
+    """Rebuild a condition from ``to_dict`` output, validating it as the builder would."""
+    if not isinstance(data, dict):
+        raise ValueError(f"a condition must be a JSON object, not {data!r}")
+    kind = data.get("kind")
+    if kind == "leaf":
+        topic = Topic.from_dict(data["topic"])
+        path = tuple(data["path"])
+        op = data["op"]
+        if op is not None and op not in OPERATORS:
+            raise ValueError(f"unknown operator {op!r} in condition JSON; known: {', '.join(OPERATORS)}")
+        field_type = path_type(topic, path)
+        return Leaf(topic, path, op, data["ref"] if op is None else check_ref(topic, path, field_type, op,
+                                                                          data["ref"]))
+    children = tuple(condition_from_dict(child) for child in data.get("of", ()))
+    if kind == "all" and children:
+        return AllOf(children)
+    if kind == "any" and children:
+        return AnyOf(children)
+    if kind == "not" and len(children) == 1:
+        return Not(children[0])
+    raise ValueError(f"invalid condition JSON node {data!r}")
+
+
+class MsgPath:
+    """A path into a topic's message: ``topic.msg.pose.pose.position.x``, ``topic.msg.ranges[0]``.
+
+    Every message field is addressable, ``name`` and ``type`` included. Comparisons and the
+    operator methods build condition leaves; used as an action argument, a path is filled from
+    the trigger's data.
+    """
+
+    __slots__ = ("_path", "_topic", "_type")
+    __hash__ = None  # type: ignore[assignment]  # == builds a condition
+
+    def __init__(self, topic: Topic, path: tuple[str | int, ...],
+                 field_type: FieldType | None = None) -> None:
+        self._topic = topic
+        self._path = path
+        self._type = field_type or message_type(topic.ros_msg_type)
+
+    @property
+    def topic_(self) -> Topic:
+        return self._topic
+
+    @property
+    def path_(self) -> tuple[str | int, ...]:
+        return self._path
+
+    def __getattr__(self, name: str) -> MsgPath:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return MsgPath(self._topic, (*self._path, name), step(self._type, name, repr(self)))
+
+    def __getitem__(self, index: int) -> MsgPath:
+        if isinstance(index, bool) or not isinstance(index, int):
+            raise TypeError(f"{self!r}: an index must be an int, not {index!r}")
+        return MsgPath(self._topic, (*self._path, index), step(self._type, index, repr(self)))
+
+    def __repr__(self) -> str:
+        return _where(self._topic, self._path)
+
+    def __bool__(self) -> bool:
+        raise TypeError(f"{self!r} {_NO_TRUTH}")
+
+    def _leaf(self, op: str, ref: Any) -> Leaf:
+        return Leaf(self._topic, self._path, op, check_ref(self._topic, self._path, self._type, op, ref))
+
+    def __eq__(self, ref: object) -> Leaf:  # type: ignore[override]
+        return self._leaf("equals", ref)
+
+    def __ne__(self, ref: object) -> Leaf:  # type: ignore[override]
+        return self._leaf("not_equals", ref)
+
+    def __gt__(self, ref: Any) -> Leaf:
+        return self._leaf("greater_than", ref)
+
+    def __ge__(self, ref: Any) -> Leaf:
+        return self._leaf("greater_or_equal", ref)
+
+    def __lt__(self, ref: Any) -> Leaf:
+        return self._leaf("less_than", ref)
+
+    def __le__(self, ref: Any) -> Leaf:
+        return self._leaf("less_or_equal", ref)
+
+    def __invert__(self) -> Leaf:
+        return self.is_false()
+
+    def is_true(self) -> Leaf:
+        return self._leaf("equals", True)
+
+    def is_false(self) -> Leaf:
+        return self._leaf("equals", False)
+
+    def is_in(self, ref: Any) -> Leaf:
+        return self._leaf("is_in", ref)
+
+    def not_in(self, ref: Any) -> Leaf:
+        return self._leaf("not_in", ref)
+
+    def contains(self, ref: Any) -> Leaf:
+        """Substring for a string field; element (or, with a list, every element) for a sequence."""
+        return self._leaf("contains_all" if isinstance(ref, list | tuple) else "contains", ref)
+
+    def not_contains(self, ref: Any) -> Leaf:
+        return self._leaf("not_contains_all" if isinstance(ref, list | tuple) else "not_contains", ref)
+
+    def contains_any(self, ref: Any) -> Leaf:
+        return self._leaf("contains_any", ref)
+
+    def contains_all(self, ref: Any) -> Leaf:
+        return self._leaf("contains_all", ref)
+
+    def not_contains_any(self, ref: Any) -> Leaf:
+        return self._leaf("not_contains_any", ref)
+
+    def not_contains_all(self, ref: Any) -> Leaf:
+        return self._leaf("not_contains_all", ref)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"topic": self._topic.to_dict(), "path": list(self._path)}
+
+    @staticmethod
+    def from_dict(data: dict[str, Any]) -> MsgPath:
+        topic = Topic.from_dict(data["topic"])
+        path = tuple(data["path"])
+        return MsgPath(topic, path, path_type(topic, path))
+
+
+def path_type(topic: Topic, path: tuple[str | int, ...]) -> FieldType:
+    field_type = message_type(topic.ros_msg_type)
+    for depth, element in enumerate(path):
+        field_type = step(field_type, element, _where(topic, path[:depth]))
+    return field_type
+
+
+def resolve_path(msg: Any, path: tuple[str | int, ...]) -> tuple[bool, Any]:
+    """``(True, value)`` at ``path`` in ``msg`` (arrays as lists), or ``(False, None)`` if absent."""
+    value = msg
+    try:
+        for element in path:
+            value = value[element] if isinstance(element, int) else getattr(value, element)
+    except (AttributeError, IndexError, TypeError):
+        return False, None
+    if isinstance(value, array.array):
+        return True, value.tolist()
+    if hasattr(value, "tolist") and hasattr(value, "dtype"):  # numpy arrays of fixed-size fields
+        return True, value.tolist()
+    return True, value
+
+
+def check_ref(topic: Topic, path: tuple[str | int, ...], field_type: FieldType, op: str, ref: Any) -> Any:
+    """The reference value normalised (tuples → lists), or ``TypeError`` if ``op`` cannot apply."""
+    ref = list(ref) if isinstance(ref, tuple | set | frozenset) else ref
+    if _compatible(field_type, op, ref):
+        return ref
+    raise TypeError(f"condition on {_where(topic, path)} (a {field_type.describe()}): cannot apply "
+                    f"'{op}' with {ref!r}")
+
+
+def _compatible(field_type: FieldType, op: str, ref: Any) -> bool:
+    element = field_type.element
+    if op in EQUALITY:
+        if element is not None:
+            return isinstance(ref, list) and all(_scalar_fits(element, x) for x in ref)
+        if field_type.message is not None:
+            return isinstance(ref, field_type.message)
+        return _scalar_fits(field_type, ref)
+    if op in ORDERING:
+        return element is None and field_type.message is None and _scalar_fits(field_type, ref) \
+            and (field_type.python is not bool)
+    if op in MEMBERSHIP:
+        if field_type.python is str and isinstance(ref, str):
+            return True
+        return element is None and isinstance(ref, list) and all(_scalar_fits(field_type, x) for x in ref)
+    if op in CONTAINS:
+        if field_type.python is str:
+            return isinstance(ref, str)
+        return element is not None and _scalar_fits(element, ref)
+    if op in LIST_MEMBERSHIP:
+        target = element or field_type
+        return isinstance(ref, list) and all(_scalar_fits(target, x) for x in ref)
+    return False
+
+
+def _scalar_fits(field_type: FieldType, value: Any) -> bool:
+    if field_type.python is str:
+        return isinstance(value, str)
+    if field_type.python is bool:
+        return isinstance(value, bool)
+    if field_type.is_numeric:  # int and float interchangeable
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return field_type.message is not None and isinstance(value, field_type.message)
+
+
+def _operand(other: Any, symbol: str) -> Condition:
+    if isinstance(other, Topic):
+        return Leaf(other, (), None, None)
+    if isinstance(other, Condition):
+        return other
+    raise TypeError(f"cannot combine a Condition with {other!r} using {symbol}: use conditions or topics")
+
+
+def _flat(condition: Condition, kind: type[AllOf] | type[AnyOf]) -> tuple[Condition, ...]:
+    return condition.children if isinstance(condition, kind) else (condition,)
+
+
+def _where(topic: Topic, path: tuple[str | int, ...]) -> str:
+    text = f"{topic.name}.msg"
+    for element in path:
+        text += f"[{element}]" if isinstance(element, int) else f".{element}"
+    return text

@@ -1,0 +1,344 @@
+"""The event engine of one owner: blackboard, per-topic index, evaluation, action runs, outcomes.
+
+One engine per owner (the Monitor, each component). It is driven by one loop: messages are fed on
+the loop (the bridge's hand-off calls ``feed``), so the blackboard and every event's state have a
+single writer and need no locks. Evaluation runs inline in ``feed``; triggered actions run as tasks
+of the engine's task group, so a slow action never delays evaluation.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+import inspect
+import json
+import logging
+import math
+import time
+from collections.abc import AsyncIterator, Callable, Iterable, Mapping
+from typing import Any
+
+import anyio
+from anyio.abc import TaskGroup
+from anyio.streams.memory import MemoryObjectSendStream
+
+from ._log import RateLimitedLog
+from .action import Action
+from .blackboard import Blackboard, Entry
+from .events import Event
+from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
+from .ros.abc import RosNode
+from .ros.timers import ticks
+from .runner import EventRunner, run_action
+from .topics import Topic, resolve_name
+
+log = logging.getLogger("aiosugar.engine")
+_limited = RateLimitedLog(log)
+
+
+class _Watch:
+    """One event as this engine evaluates it: resolved keys, idempotency record, edge state."""
+
+    def __init__(self, event: Event, actions: list[Action], keys: dict[str, str],
+                 arg_topics: list[tuple[Topic, str]]) -> None:
+        self.event = event
+        self.actions = actions
+        #: condition topic name → blackboard key
+        self.keys = keys
+        #: topics read only by dynamic action arguments, with their keys
+        self.arg_topics = arg_topics
+        #: key → reception id that last fired this event (a merged record: one per topic)
+        self.processed: dict[str, int] = {}
+        self.edge = False
+        self.last_msg: Any = None
+        self.stats = EventStats()
+        self.runner: EventRunner | None = None
+
+
+class EventEngine:
+    """Evaluates events over the owner's blackboard and runs their actions.
+
+    ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
+    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace``; without one,
+    feed messages yourself with ``feed(topic, msg)``. Topic names resolve in the node's namespace
+    (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
+    Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
+    ``clock`` (monotonic seconds) ages blackboard entries; replace it to test TTLs.
+    """
+
+    def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
+                 sync_workers: int = 10, shutdown_grace: float = 5.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if sync_workers < 1:
+            raise ValueError(f"sync_workers must be >= 1, not {sync_workers}")
+        self.node = node
+        self.owner = owner or (node.fully_qualified_name if node else "engine")
+        self._namespace = node.namespace if node else namespace
+        self._node_name = node.name if node else "aiosugar"
+        self._limiter = anyio.CapacityLimiter(sync_workers)
+        self._grace = shutdown_grace
+        self._clock = clock
+        self._board = Blackboard()
+        self._watches: dict[str, _Watch] = {}
+        self._index: dict[str, list[_Watch]] = {}
+        self._topics: dict[str, Topic] = {}
+        self._subscribed: set[str] = set()
+        self._tg: TaskGroup | None = None
+        self._host: asyncio.Task[None] | None = None
+        self._streams: list[MemoryObjectSendStream[EventRun]] = []
+        self._waiters: dict[str, list[Any]] = {}
+        self._trace: Any = None
+
+    # -- declaration -------------------------------------------------------------------------
+
+    def add(self, event: Event, actions: Action | Iterable[Action]) -> None:
+        """Watch ``event`` and run ``actions`` (in order) when it fires."""
+        if not isinstance(event, Event):
+            raise TypeError(f"expected an Event, not {event!r}")
+        actions = [actions] if isinstance(actions, Action) else list(actions)
+        for action in actions:
+            if not isinstance(action, Action):
+                raise TypeError(f"event '{event.name}': expected Action objects, not {action!r}")
+        if event.id in self._watches:
+            self._watches[event.id].actions.extend(actions)
+            return
+        keys = {topic.name: self._register(topic) for topic in event.topics()}
+        arg_topics = [(topic, self._register(topic)) for action in actions for topic in action.topics()
+                      if topic.name not in keys]
+        watch = _Watch(event, actions, keys, arg_topics)
+        self._watches[event.id] = watch
+        for key in dict.fromkeys(keys.values()):
+            self._index.setdefault(key, []).append(watch)
+        if self._tg is not None:
+            self._activate(watch)
+
+    def _register(self, topic: Topic) -> str:
+        key = topic.key(self._namespace, self._node_name)
+        known = self._topics.setdefault(key, topic)
+        if known.ros_msg_type is not topic.ros_msg_type:
+            raise TypeError(f"topic '{key}' is used with two message types: {known.msg_type} and "
+                            f"{topic.msg_type}")
+        self._board.watch(key, topic.data_timeout)
+        if self._tg is not None:
+            self._subscribe(key)
+        return key
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    async def __aenter__(self) -> EventEngine:
+        if self._host is not None:
+            raise RuntimeError(f"engine {self.owner} is already running")
+        ready: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self._host = asyncio.get_running_loop().create_task(self._run(ready),
+                                                            name=f"aiosugar-engine:{self.owner}")
+        await ready
+        return self
+
+    async def _run(self, ready: asyncio.Future[None]) -> None:
+        """The engine task: hosts the task group of action runs and callable pollers."""
+        async with anyio.create_task_group() as tg:
+            self._tg = tg
+            if self.node is not None:
+                from aiosugar_interfaces.msg import ActionTrace
+
+                self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)
+            for key in self._topics:
+                self._subscribe(key)
+            for watch in self._watches.values():
+                self._activate(watch)
+            ready.set_result(None)
+            await anyio.sleep_forever()
+
+    async def __aexit__(self, *exc_info: Any) -> None:
+        host, self._host = self._host, None
+        assert host is not None
+        self._tg = None
+        host.cancel()
+        done, _ = await asyncio.wait({host}, timeout=self._grace)
+        if not done:
+            log.error("%s: actions still running %s s after shutdown began; left behind", self.owner,
+                      self._grace)
+        for stream in self._streams:
+            stream.close()
+        for waiters in self._waiters.values():
+            for future in waiters:
+                future.cancel()
+        if done and not host.cancelled() and host.exception() is not None:
+            raise host.exception()  # type: ignore[misc]
+
+    def _activate(self, watch: _Watch) -> None:
+        assert self._tg is not None
+        watch.runner = EventRunner(watch.event, watch.actions, self._tg, self._execute, self._finished,
+                                   watch.stats, self.owner)
+        if watch.event.callable is not None:
+            self._tg.start_soon(self._poll, watch, name=f"aiosugar-poll:{watch.event.name}")
+
+    def _subscribe(self, key: str) -> None:
+        if self.node is None or key in self._subscribed:
+            return
+        topic = self._topics[key]
+        self.node.subscribe(key, topic.ros_msg_type, topic.qos_profile,
+                            handler=functools.partial(self._feed_key, key))
+        self._subscribed.add(key)
+
+    # -- evaluation --------------------------------------------------------------------------
+
+    def feed(self, topic: Topic | str, msg: Any) -> None:
+        """Deliver ``msg`` of ``topic`` (a Topic or a name, resolved in the engine's namespace)."""
+        name = topic.name if isinstance(topic, Topic) else topic
+        key = resolve_name(name, self._namespace, self._node_name)
+        if key not in self._topics:
+            log.debug("%s: no event watches '%s'; message ignored", self.owner, key)
+            return
+        self._feed_key(key, msg)
+
+    def _feed_key(self, key: str, msg: Any) -> None:
+        now = self._clock()
+        self._board.put(key, msg, now)
+        for watch in self._index.get(key, ()):
+            self._evaluate(watch, now)
+
+    def _evaluate(self, watch: _Watch, now: float) -> None:
+        runner = watch.runner
+        if runner is None or runner.inert:
+            return
+        watch.stats.evaluations += 1
+        valid: dict[str, Entry] = {}
+        fresh: dict[str, Entry] = {}
+        for name, key in watch.keys.items():
+            entry = self._board.get(key, now)
+            if entry is None:
+                continue
+            valid[name] = entry
+            if watch.processed.get(key) != entry.reception:
+                fresh[name] = entry
+        event = watch.event
+        try:
+            if event.topic is not None:  # on-any
+                fire = bool(fresh)
+                if fire and event.on_change:
+                    msg = next(iter(fresh.values())).msg
+                    fire, watch.last_msg = msg != watch.last_msg, msg
+            elif event.on_change:
+                assert event.condition is not None
+                value = event.condition.evaluate(valid, now)
+                fire = value and not watch.edge and bool(fresh)
+                watch.edge = value
+            else:
+                assert event.condition is not None
+                fire = event.condition.evaluate(fresh, now)
+        except Exception as exc:
+            watch.stats.evaluation_errors += 1
+            watch.edge = False
+            _limited.log(logging.WARNING, f"eval:{self.owner}:{event.id}",
+                         "%s: evaluating event '%s' raised %r; counted as False", self.owner, event.name, exc)
+            return
+        if not fire:
+            return
+        receptions = {watch.keys[name]: entry.reception for name, entry in fresh.items()}
+        watch.processed.update(receptions)
+        data = {name: entry.msg for name, entry in valid.items()}
+        runner.submit(Trigger(event, self._with_arg_topics(watch, data, now), receptions, now))
+
+    def _with_arg_topics(self, watch: _Watch, data: dict[str, Any], now: float) -> dict[str, Any]:
+        for topic, key in watch.arg_topics:
+            entry = self._board.get(key, now)
+            if entry is not None and now - entry.stamp <= topic.data_timeout:
+                data[topic.name] = entry.msg
+        return data
+
+    async def _poll(self, watch: _Watch) -> None:
+        event = watch.event
+        assert event.callable is not None and event.check_rate is not None
+        async for _ in ticks(1.0 / event.check_rate, f"callable of event '{event.name}'"):
+            runner = watch.runner
+            if runner is None or runner.inert:
+                return
+            watch.stats.evaluations += 1
+            try:
+                value = event.callable()
+                if inspect.isawaitable(value):
+                    value = await value
+                if not isinstance(value, bool):
+                    raise TypeError(f"returned {value!r}, not a bool")
+            except Exception as exc:
+                watch.stats.evaluation_errors += 1
+                _limited.log(logging.WARNING, f"eval:{self.owner}:{event.id}",
+                             "%s: callable of event '%s' failed: %r; counted as False", self.owner,
+                             event.name, exc)
+                value = False
+            fire = value and not (event.on_change and watch.edge)
+            watch.edge = value
+            if fire:
+                now = self._clock()
+                runner.submit(Trigger(event, self._with_arg_topics(watch, {}, now), {}, now))
+
+    # -- actions and outcomes ----------------------------------------------------------------
+
+    async def _execute(self, action: Action, data: Mapping[str, Any],
+                       trigger: Trigger | None = None) -> ActionOutcome:
+        outcome = await run_action(action, data, self._limiter, self.owner)
+        if self._trace is not None:
+            self._trace.publish(self._trace_msg(outcome, trigger))
+        return outcome
+
+    async def execute(self, action: Action, data: Mapping[str, Any] | None = None) -> ActionOutcome:
+        """Run ``action`` now (not through an event), with ``data`` for its dynamic arguments."""
+        return await self._execute(action, data or {})
+
+    def _finished(self, run: EventRun) -> None:
+        for stream in self._streams:
+            stream.send_nowait(run)
+        for future in self._waiters.pop(run.event.id, ()):
+            if not future.done():
+                future.set_result(run)
+
+    def runs(self) -> AsyncIterator[EventRun]:
+        """Every completed run from now on, in completion order (ends when the engine stops)."""
+        send, receive = anyio.create_memory_object_stream[EventRun](math.inf)
+        self._streams.append(send)
+        return receive.__aiter__()
+
+    async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
+        """The next run of ``event`` to complete; ``TimeoutError`` if none within ``timeout`` s."""
+        if event.id not in self._watches:
+            raise ValueError(f"event '{event.name}' is not watched by {self.owner}")
+        future = asyncio.get_running_loop().create_future()
+        self._waiters.setdefault(event.id, []).append(future)
+        try:
+            with anyio.fail_after(timeout):
+                return await future
+        except TimeoutError:
+            raise TimeoutError(f"event '{event.name}' did not run within {timeout} s "
+                               f"({self._watches[event.id].stats})") from None
+
+    def stats(self, event: Event) -> EventStats:
+        return self._watches[event.id].stats
+
+    def _trace_msg(self, outcome: ActionOutcome, trigger: Trigger | None) -> Any:
+        from aiosugar_interfaces.msg import ActionTrace
+
+        msg = ActionTrace(event=trigger.event.name if trigger else "",
+                          trigger_id=trigger.id if trigger else "", action=outcome.action,
+                          owner=self.owner, success=outcome.ok, start=_wall_stamp(outcome.started),
+                          end=_wall_stamp(outcome.ended))
+        if outcome.ok:
+            msg.result_json = _json_or_repr(outcome.result)
+        else:
+            kind = type(outcome.error).__name__ if outcome.error else "Cancelled"
+            msg.error_json = json.dumps({"type": kind, "message": str(outcome.error or "")})
+        return msg
+
+
+def _wall_stamp(monotonic: float) -> Any:
+    from builtin_interfaces.msg import Time
+
+    wall = monotonic + time.time() - time.monotonic()
+    return Time(sec=int(wall), nanosec=int((wall % 1.0) * 1e9))
+
+
+def _json_or_repr(value: Any) -> str:
+    try:
+        return json.dumps(value)
+    except (TypeError, ValueError):
+        return json.dumps(repr(value))
