@@ -76,9 +76,9 @@ def test_invalid_path_lists_the_available_fields() -> None:
     with pytest.raises(AttributeError, match="pose"):
         Topic("odom", "Odometry").msg.pose.position  # noqa: B018
     with pytest.raises(TypeError, match="cannot be indexed"):
-        FLOAT.msg.data[0]  # noqa: B018
+        FLOAT.msg.data[0]
     with pytest.raises(TypeError, match="an index must be an int"):
-        ARR.msg.data["x"]  # noqa: B018
+        ARR.msg.data["x"]
 
 
 @pytest.mark.parametrize("build", [
@@ -101,7 +101,7 @@ def test_incompatible_reference_is_a_build_time_error(build) -> None:
 def test_python_boolean_operators_are_refused() -> None:
     a, b = FLOAT.msg.data > 1.0, FLOAT.msg.data < 5.0
     with pytest.raises(TypeError, match="combine conditions with &"):
-        a and b  # noqa: B015
+        a and b  # noqa: B018
     with pytest.raises(TypeError, match="combine conditions with &"):
         1.0 < FLOAT.msg.data < 5.0  # noqa: B015
 
