@@ -13,7 +13,7 @@ import array
 import json
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 from .fields import FieldType, message_type, step
 from .operators import CONTAINS, EQUALITY, LIST_MEMBERSHIP, MEMBERSHIP, OPERATORS, ORDERING
@@ -57,14 +57,11 @@ class Condition:
         raise NotImplementedError
 
     def to_json(self) -> str:
-        return json.dumps({"version": JSON_VERSION, "condition": self.to_dict()})
+        return dump_versioned("condition", self.to_dict())
 
     @staticmethod
     def from_json(text: str) -> Condition:
-        data = json.loads(text)
-        if not isinstance(data, dict) or data.get("version") != JSON_VERSION:
-            raise ValueError(f"condition JSON must be version {JSON_VERSION}: {text[:200]!r}")
-        return condition_from_dict(data["condition"])
+        return condition_from_dict(load_versioned("condition", text))
 
 
 @dataclass(frozen=True)
@@ -105,33 +102,32 @@ class Leaf(Condition):
 
 
 @dataclass(frozen=True)
-class AllOf(Condition):
+class _Group(Condition):
+    """Children combined by ``all`` (``AllOf``) or ``any`` (``AnyOf``), short-circuiting."""
+
     children: tuple[Condition, ...]
+    kind: ClassVar[str]
+
+    def leaves(self) -> Iterator[Leaf]:
+        for child in self.children:
+            yield from child.leaves()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "of": [child.to_dict() for child in self.children]}
+
+
+class AllOf(_Group):
+    kind = "all"
 
     def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
         return all(child.evaluate(view, now) for child in self.children)
 
-    def leaves(self) -> Iterator[Leaf]:
-        for child in self.children:
-            yield from child.leaves()
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "all", "of": [child.to_dict() for child in self.children]}
-
-
-@dataclass(frozen=True)
-class AnyOf(Condition):
-    children: tuple[Condition, ...]
+class AnyOf(_Group):
+    kind = "any"
 
     def evaluate(self, view: Mapping[str, Any], now: float) -> bool:
         return any(child.evaluate(view, now) for child in self.children)
-
-    def leaves(self) -> Iterator[Leaf]:
-        for child in self.children:
-            yield from child.leaves()
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "any", "of": [child.to_dict() for child in self.children]}
 
 
 @dataclass(frozen=True)
@@ -146,6 +142,19 @@ class Not(Condition):
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "not", "of": [self.child.to_dict()]}
+
+
+def dump_versioned(what: str, payload: dict[str, Any]) -> str:
+    """``{"version": JSON_VERSION, what: payload}`` as JSON text."""
+    return json.dumps({"version": JSON_VERSION, what: payload})
+
+
+def load_versioned(what: str, text: str) -> Any:
+    """The ``what`` payload of versioned JSON; ``ValueError`` for another version or shape."""
+    data = json.loads(text)
+    if not isinstance(data, dict) or data.get("version") != JSON_VERSION or what not in data:
+        raise ValueError(f"{what} JSON must be version {JSON_VERSION} with a '{what}' object: {text[:200]!r}")
+    return data[what]
 
 
 def condition_from_dict(data: Any) -> Condition:

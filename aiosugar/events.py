@@ -7,13 +7,12 @@ lives in the engine of each owner that watches it.
 from __future__ import annotations
 
 import inspect
-import json
 import math
 import uuid
 from collections.abc import Callable
 from typing import Any, Literal
 
-from .conditions import JSON_VERSION, Condition, Leaf, condition_from_dict
+from .conditions import Condition, Leaf, condition_from_dict, dump_versioned, load_versioned
 from .topics import Topic
 
 Busy = Literal["drop", "queue", "latest", "restart"]
@@ -106,14 +105,11 @@ class Event:
                 "handle_once": self.handle_once, "keep_event_delay": self.keep_event_delay, "busy": self.busy}
 
     def to_json(self) -> str:
-        return json.dumps({"version": JSON_VERSION, "event": self.to_dict()})
+        return dump_versioned("event", self.to_dict())
 
     @staticmethod
     def from_json(text: str) -> Event:
-        data = json.loads(text)
-        if not isinstance(data, dict) or data.get("version") != JSON_VERSION:
-            raise ValueError(f"event JSON must be version {JSON_VERSION}: {text[:200]!r}")
-        return Event.from_dict(data["event"])
+        return Event.from_dict(load_versioned("event", text))
 
     @staticmethod
     def from_dict(data: dict[str, Any]) -> Event:
