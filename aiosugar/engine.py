@@ -27,7 +27,7 @@ from .action import Action
 from .blackboard import Blackboard, Entry
 from .events import Event
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
-from .ros.abc import RosNode
+from .ros.abc import RosNode, Subscription
 from .ros.timers import ticks
 from .runner import EventRunner, run_action
 from .topics import Topic, resolve_name
@@ -82,7 +82,7 @@ class EventEngine:
         self._watches: dict[str, _Watch] = {}
         self._index: dict[str, list[_Watch]] = {}
         self._topics: dict[str, Topic] = {}
-        self._subscribed: set[str] = set()
+        self._subscriptions: dict[str, Subscription] = {}
         self._tg: TaskGroup | None = None
         self._host: asyncio.Task[None] | None = None
         self._streams: list[MemoryObjectSendStream[EventRun]] = []
@@ -138,7 +138,7 @@ class EventEngine:
         """The engine task: hosts the task group of action runs and callable pollers."""
         async with anyio.create_task_group() as tg:
             self._tg = tg
-            if self.node is not None:
+            if self.node is not None and self._trace is None:
                 from aiosugar_interfaces.msg import ActionTrace
 
                 self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)
@@ -153,6 +153,11 @@ class EventEngine:
         host, self._host = self._host, None
         assert host is not None
         self._tg = None
+        for subscription in self._subscriptions.values():
+            subscription.close()
+        self._subscriptions.clear()
+        for watch in self._watches.values():
+            watch.runner = None  # messages fed after this are evaluated by nobody
         host.cancel()
         done, _ = await asyncio.wait({host}, timeout=self._grace)
         if not done:
@@ -174,12 +179,11 @@ class EventEngine:
             self._tg.start_soon(self._poll, watch, name=f"aiosugar-poll:{watch.event.name}")
 
     def _subscribe(self, key: str) -> None:
-        if self.node is None or key in self._subscribed:
+        if self.node is None or key in self._subscriptions:
             return
         topic = self._topics[key]
-        self.node.subscribe(key, topic.ros_msg_type, topic.qos_profile,
-                            handler=functools.partial(self._feed_key, key))
-        self._subscribed.add(key)
+        self._subscriptions[key] = self.node.subscribe(key, topic.ros_msg_type, topic.qos_profile,
+                                                       handler=functools.partial(self._feed_key, key))
 
     # -- evaluation --------------------------------------------------------------------------
 

@@ -16,6 +16,7 @@ from std_msgs.msg import Bool, Float32, Float64MultiArray
 from aiosugar import Action, Event, EventEngine, MissingTriggerData, Topic
 
 from .engine_helpers import Clock, Recorder, take_runs
+from .waiting import matched
 
 A = Topic("a", "Float32")
 B = Topic("b", "Float32")
@@ -493,3 +494,23 @@ async def test_shutdown_cancels_running_actions_and_abandons_hung_threads() -> N
         started = time.monotonic()
     assert cancelled.is_set()
     assert time.monotonic() - started < 1.0  # the hung thread was abandoned, not awaited
+
+
+async def test_engine_on_a_node_subscribes_and_unsubscribes(ros, caplog) -> None:
+    node = ros.create_node("owner", namespace="robot")
+    event = Event(Topic("a", "Float32"))  # relative: resolves to /robot/a
+    engine = EventEngine(node)
+    engine.add(event, Recorder().action())
+    pub = node.publisher("/robot/a", Float32, 10)
+    async with engine:
+        await matched(pub)
+        waiter = asyncio.ensure_future(engine.wait_for(event, 10))
+        await asyncio.sleep(0)
+        pub.publish(f(1))
+        assert (await waiter).trigger.receptions.keys() == {"/robot/a"}
+    async with asyncio.timeout(10):
+        while pub.get_subscription_count() > 0:
+            await asyncio.sleep(0.01)
+    with caplog.at_level(logging.ERROR):
+        pub.publish(f(2))
+    assert "raised" not in caplog.text
