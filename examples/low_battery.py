@@ -1,8 +1,9 @@
 """Demo: a topic condition fires an ``async def`` action.
 
-A simulated battery drains on ``/battery`` (std_msgs/Float32, 20 Hz). When its level drops below
-10 %, the recipe's ``async def`` action runs on the loop, prints what fired, and the demo exits.
-Runs on its own claimed ROS domain, loopback only.
+A simulated battery drains on ``/battery`` (std_msgs/Float32, 20 Hz). The event
+``battery.msg.data < 10.0`` (on change) fires the recipe's ``async def`` action with the level
+that triggered it; the demo prints what fired and exits. Runs on its own claimed ROS domain,
+loopback only.
 """
 
 from __future__ import annotations
@@ -11,22 +12,24 @@ import asyncio
 
 from std_msgs.msg import Float32
 
-from aiosugar.ros import Bridge
+from aiosugar import Action, Bridge, Event, EventEngine, Topic
 from aiosugar.ros.domain import isolated_ros_env
 
-THRESHOLD = 10.0
+battery = Topic("battery", "Float32")
+low_battery = Event(battery.msg.data < 10.0, on_change=True, name="low_battery")
 
 
 async def notify(level: float) -> str:
     """The recipe's action: any async code (an HTTP call, a database write, ...)."""
     await asyncio.sleep(0.01)
-    return f"low battery: {level:.1f} % < {THRESHOLD} %"
+    return f"low battery: {level:.1f} %"
 
 
 async def main() -> None:
-    fired = asyncio.get_running_loop().create_future()
     async with Bridge() as ros:
         node = ros.create_node("demo")
+        engine = EventEngine(node)
+        engine.add(low_battery, Action(notify, args=(battery.msg.data,)))
         pub = node.publisher("battery", Float32, 10)
         level = 30.0
 
@@ -35,14 +38,11 @@ async def main() -> None:
             level -= 1.0
             pub.publish(Float32(data=level))
 
-        def on_battery(msg: Float32) -> None:  # the condition, evaluated on the loop
-            if msg.data < THRESHOLD and not fired.done():
-                fired.set_result(asyncio.ensure_future(notify(msg.data)))
-
-        node.subscribe("battery", "Float32", 10, handler=on_battery)
-        node.timer(0.05, drain)
-        action = await asyncio.wait_for(fired, 25)
-        print(f"event 'low_battery' fired on /battery -> action notify(): {await action}", flush=True)
+        async with engine:
+            node.timer(0.05, drain)
+            run = await engine.wait_for(low_battery, timeout=25)
+        print(f"event '{run.event.name}' fired on /battery (data={run.data['battery'].data}) "
+              f"-> action {run.outcomes[0].action}(): {run.results[0]}", flush=True)
 
 
 if __name__ == "__main__":
