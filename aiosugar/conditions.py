@@ -344,8 +344,8 @@ def _compatible(field_type: FieldType, op: str, ref: Any) -> bool:
 
 
 def _scalar_fits(field_type: FieldType, value: Any) -> bool:
-    if field_type.python is str:
-        return isinstance(value, str)
+    if field_type.python in (str, bytes):
+        return isinstance(value, field_type.python)
     if field_type.python is bool:
         return isinstance(value, bool)
     if field_type.is_numeric:  # int and float interchangeable

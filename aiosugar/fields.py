@@ -12,12 +12,12 @@ from rosidl_parser import definition as idl
 from .ros.types import type_name
 
 _FLOATS = {"float", "double", "long double"}
-_INTS = {"char", "octet", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
+_INTS = {"char", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
 
 
 @dataclass(frozen=True)
 class FieldType:
-    """A scalar (``python`` is float/int/bool/str), a sequence of ``element``, or a message ``message``."""
+    """A scalar (``python``: float/int/bool/str/bytes), a sequence of ``element``, or a ``message``."""
 
     python: type | None = None
     element: FieldType | None = None
@@ -80,6 +80,8 @@ def _from_idl(slot_type: Any) -> FieldType:
             return FieldType(python=float)
         if slot_type.typename == "boolean":
             return FieldType(python=bool)
+        if slot_type.typename == "octet":  # ``byte`` fields arrive as 1-byte ``bytes``
+            return FieldType(python=bytes)
         if slot_type.typename in _INTS:
             return FieldType(python=int)
     raise TypeError(f"unsupported ROS field type {slot_type!r}")

@@ -3,7 +3,7 @@
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState, JoyFeedback
-from std_msgs.msg import Bool, Float32, Float64MultiArray, Int32, String
+from std_msgs.msg import Bool, Byte, Char, Float32, Float64MultiArray, Int32, String
 
 from aiosugar import Condition, Topic
 from aiosugar.blackboard import Entry
@@ -61,6 +61,14 @@ def arr(*data: float) -> Float64MultiArray:
 ])
 def test_operators(condition: Condition, msg, expected: bool) -> None:
     assert value(condition, **{condition.leaves().__next__().topic.name: msg}) is expected
+
+
+def test_byte_and_char_fields() -> None:
+    byte, char = Topic("byte", "std_msgs/msg/Byte"), Topic("char", "std_msgs/msg/Char")
+    assert value(byte.msg.data == b"\x01", byte=Byte(data=b"\x01"))
+    assert value(char.msg.data == 65, char=Char(data=65))
+    with pytest.raises(TypeError, match="a bytes"):
+        byte.msg.data == 1  # noqa: B015
 
 
 def test_fields_named_name_and_type_are_addressable() -> None:
