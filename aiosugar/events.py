@@ -26,7 +26,8 @@ class Event:
 
     ``trigger`` is a ``Condition`` (``battery.msg.data < 10.0``), a ``Topic`` (on-any: every new
     message fires), or a callable (``def`` or ``async def``, no arguments, returns a bool) polled at
-    ``check_rate`` Hz. A bound component action is refused as a condition.
+    ``check_rate`` Hz. A ``def`` callable is called on the loop, so it must be quick (make a slow
+    one ``async def``). A bound component action is refused as a condition.
 
     - ``on_change``: fire only on a False→True transition of the condition over the latest valid
       data (the state before the first evaluation is False); for an on-any event, only when the
