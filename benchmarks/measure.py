@@ -27,9 +27,16 @@ class Plan:
     #: zero loss means everything arrived within this long after the publisher stopped
     drain_seconds: float = 1.0
     idle_seconds: float = 5.0
+    #: engine suite: the sustained-trigger case publishes at this rate for this long
+    sustained_rate: float = 10000.0
+    sustained_seconds: float = 10.0
+    #: engine suite: messages fed per configuration and repetitions of the in-process timing
+    feed_evaluations: int = 50_000
+    feed_repeats: int = 3
 
     def quick(self) -> Plan:
-        return replace(self, latency_samples=500, step_seconds=0.5, idle_seconds=1.5)
+        return replace(self, latency_samples=500, step_seconds=0.5, idle_seconds=1.5, sustained_seconds=2.0,
+                       feed_evaluations=20_000, feed_repeats=2)
 
     def with_low_steps(self) -> Plan:
         """For a design that cannot keep up with 500 Hz: start the steps at 100 msg/s."""
@@ -43,7 +50,11 @@ class Receiver:
         self.latencies: list[float] = []
 
     def on_msg(self, msg: Any) -> None:
-        self.latencies.append(time.monotonic() - msg.data)  # list.append: safe from any thread
+        self.record(msg.data)
+
+    def record(self, stamp: float) -> None:
+        """The latency of a message stamped ``stamp`` (``time.monotonic()`` at publish), now."""
+        self.latencies.append(time.monotonic() - stamp)  # list.append: safe from any thread
 
     def take(self) -> list[float]:
         """The latencies recorded so far; start a new record."""
@@ -96,10 +107,10 @@ def burst(receiver: Receiver, publisher: Publisher, rate: float, count: int,
           drain: float) -> dict[str, Any]:
     """Publish ``count`` messages at ``rate``; count what arrived within ``drain`` s after."""
     receiver.take()
-    cpu, wall = _cpu_seconds(), time.monotonic()
+    cpu, wall = cpu_seconds(), time.monotonic()
     sent, elapsed = publisher.send(rate, count)
     received = receiver.wait_for(sent, drain)
-    cpu, wall = _cpu_seconds() - cpu, time.monotonic() - wall
+    cpu, wall = cpu_seconds() - cpu, time.monotonic() - wall
     result = {"rate": rate, "sent": sent, "received": received, "lost": sent - received,
               "achieved_rate": round(sent / elapsed), "cpu_pct": round(100 * cpu / wall, 1)}
     if received < sent:
@@ -107,11 +118,31 @@ def burst(receiver: Receiver, publisher: Publisher, rate: float, count: int,
     return result
 
 
+def warm_up(receiver: Receiver, publisher: Publisher) -> int:
+    """A few messages at 100 Hz (discovery, first-message costs); the number lost."""
+    lost: int = burst(receiver, publisher, 100.0, 50, drain=5.0)["lost"]
+    receiver.take()
+    return lost
+
+
+def latency_burst(receiver: Receiver, publisher: Publisher, plan: Plan,
+                  samples: int | None = None) -> tuple[dict[str, Any], list[float]]:
+    """``samples`` (default ``plan.latency_samples``) messages at ``plan.latency_rate``: the
+    burst's counts and the latencies recorded."""
+    result = burst(receiver, publisher, plan.latency_rate, samples or plan.latency_samples, drain=3.0)
+    return result, receiver.take()
+
+
+def latency_row(samples: list[float], plan: Plan, sent: int, lost: int, cpu_pct: float) -> dict[str, Any]:
+    """The ``latency`` entry of a result: percentiles plus what the bursts sent and lost."""
+    return {**latency_summary(samples), "rate": plan.latency_rate, "sent": sent, "lost": lost,
+            "cpu_pct": cpu_pct}
+
+
 def measure(receiver: Receiver, publisher: Publisher, plan: Plan) -> dict[str, Any]:
     """Latency at ``plan.latency_rate``, then throughput steps until the first loss."""
-    warmup = burst(receiver, publisher, 100.0, 50, drain=5.0)
-    latency = burst(receiver, publisher, plan.latency_rate, plan.latency_samples, drain=3.0)
-    samples = receiver.take()
+    warmup_lost = warm_up(receiver, publisher)
+    latency, samples = latency_burst(receiver, publisher, plan)
     steps: list[dict[str, Any]] = []
     for rate in plan.steps:
         steps.append(burst(receiver, publisher, rate, round(rate * plan.step_seconds), plan.drain_seconds))
@@ -119,9 +150,8 @@ def measure(receiver: Receiver, publisher: Publisher, plan: Plan) -> dict[str, A
             break
     passed = [step for step in steps if not step["lost"]]
     return {
-        "latency": {**latency_summary(samples), "rate": plan.latency_rate, "sent": latency["sent"],
-                    "lost": latency["lost"], "cpu_pct": latency["cpu_pct"]},
-        "warmup_lost": warmup["lost"],
+        "latency": latency_row(samples, plan, latency["sent"], latency["lost"], latency["cpu_pct"]),
+        "warmup_lost": warmup_lost,
         "zero_loss_rate": passed[-1]["rate"] if passed else 0,
         "zero_loss_achieved_rate": passed[-1]["achieved_rate"] if passed else 0,
         "first_lossy_step": steps[-1] if steps and steps[-1]["lost"] else None,
@@ -132,11 +162,11 @@ def measure(receiver: Receiver, publisher: Publisher, plan: Plan) -> dict[str, A
 def idle_cpu_percent(seconds: float) -> float:
     """CPU time of this process (all threads) over ``seconds`` of wall time, in %."""
     time.sleep(0.5)  # let start-up work (discovery announcements) pass
-    cpu, wall = _cpu_seconds(), time.monotonic()
+    cpu, wall = cpu_seconds(), time.monotonic()
     time.sleep(seconds)
-    return round(100 * (_cpu_seconds() - cpu) / (time.monotonic() - wall), 2)
+    return round(100 * (cpu_seconds() - cpu) / (time.monotonic() - wall), 2)
 
 
-def _cpu_seconds() -> float:
+def cpu_seconds() -> float:
     usage = resource.getrusage(resource.RUSAGE_SELF)  # µs resolution (os.times ticks at 10 ms)
     return usage.ru_utime + usage.ru_stime

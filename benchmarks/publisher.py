@@ -1,7 +1,8 @@
 """The publishing side: paced publishing from this process, or from a child process.
 
-As a program (``python -m benchmarks.publisher``) it publishes on ``TOPIC`` once a subscriber
-matched, then obeys lines ``RATE COUNT`` on stdin, answering ``SENT ELAPSED`` on stdout.
+As a program (``python -m benchmarks.publisher [TOPIC]``) it publishes on ``TOPIC`` (default
+``rosenv.TOPIC``) once a subscriber matched, then obeys lines ``RATE COUNT`` on stdin, answering
+``SENT ELAPSED`` on stdout.
 """
 
 from __future__ import annotations
@@ -41,12 +42,12 @@ def publish_paced(pub: Any, rate: float, count: int) -> tuple[int, float]:
     return sent, time.monotonic() - start
 
 
-def wait_for_match(pub: Any, timeout: float = MATCH_TIMEOUT_S) -> None:
-    """Return once ``pub`` sees a subscriber; raise TimeoutError after ``timeout`` s."""
+def wait_for_match(pub: Any, topic: str = TOPIC, timeout: float = MATCH_TIMEOUT_S) -> None:
+    """Return once ``pub`` (on ``topic``) sees a subscriber; raise TimeoutError after ``timeout`` s."""
     deadline = time.monotonic() + timeout
     while pub.get_subscription_count() < 1:
         if time.monotonic() > deadline:
-            raise TimeoutError(f"no subscriber matched '{TOPIC}' within {timeout} s")
+            raise TimeoutError(f"no subscriber matched '{topic}' within {timeout} s")
         time.sleep(0.005)
 
 
@@ -67,8 +68,8 @@ class LocalPublisher:
 class RemotePublisher:
     """This module run in a child process (the cross-process cases), driven over stdin/stdout."""
 
-    def __init__(self) -> None:
-        self._proc = subprocess.Popen([sys.executable, "-m", "benchmarks.publisher"], cwd=REPO,
+    def __init__(self, topic: str = TOPIC) -> None:
+        self._proc = subprocess.Popen([sys.executable, "-m", "benchmarks.publisher", topic], cwd=REPO,
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         if self._readline() != "ready":  # the child gives up after MATCH_TIMEOUT_S
             self.close()
@@ -97,11 +98,12 @@ class RemotePublisher:
 
 
 def main() -> None:
+    topic = sys.argv[1] if len(sys.argv) > 1 else TOPIC
     rclpy.init()
     node = rclpy.create_node("bench_publisher")
     try:
-        pub = node.create_publisher(Float64, TOPIC, QOS)
-        wait_for_match(pub)
+        pub = node.create_publisher(Float64, topic, QOS)
+        wait_for_match(pub, topic)
         print("ready", flush=True)
         for line in sys.stdin:
             rate, count = line.split()

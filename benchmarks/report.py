@@ -22,7 +22,7 @@ def _floor(results: Results, where: str) -> float | None:
     return min(values) if values else None
 
 
-def _ratio(numerator: float | None, denominator: float | None) -> float | None:
+def ratio(numerator: float | None, denominator: float | None) -> float | None:
     if numerator is None or denominator is None:
         return None
     return math.inf if denominator == 0 else numerator / denominator
@@ -34,15 +34,19 @@ def config_bars(results: Results, kind: str, loop: str) -> list[dict[str, Any]]:
     throughput = results.get(f"{bridge}-cross", {}).get("zero_loss_rate")
     baseline = results.get("threaded-multi-cross", {}).get("zero_loss_rate")
     idle = results.get(f"{bridge}-idle", {}).get("idle_cpu_pct")
-    rows: list[tuple[str, float | None, Callable[[float], bool]]] = [
+    return check_bars([
         ("same-process p50 / raw floor p50 (<= 2.0)",
-         _ratio(_p50(results, f"{bridge}-same"), _floor(results, "same")), lambda v: v <= 2.0),
+         ratio(_p50(results, f"{bridge}-same"), _floor(results, "same")), lambda v: v <= 2.0),
         ("cross-process p50 / raw cross p50 (<= 1.5)",
-         _ratio(_p50(results, f"{bridge}-cross"), _floor(results, "cross")), lambda v: v <= 1.5),
+         ratio(_p50(results, f"{bridge}-cross"), _floor(results, "cross")), lambda v: v <= 1.5),
         ("zero-loss throughput msg/s (>= 15000)", throughput, lambda v: v >= 15000),
-        ("throughput / threaded baseline (>= 10x)", _ratio(throughput, baseline), lambda v: v >= 10),
+        ("throughput / threaded baseline (>= 10x)", ratio(throughput, baseline), lambda v: v >= 10),
         ("idle CPU % with 10 subscriptions (< 1)", idle, lambda v: v < 1.0),
-    ]
+    ])
+
+
+def check_bars(rows: list[tuple[str, float | None, Callable[[float], bool]]]) -> list[dict[str, Any]]:
+    """``(name, value, check)`` rows as bar results (a missing value fails)."""
     return [{"bar": name, "value": "inf" if value == math.inf else value,  # JSON has no infinity
              "pass": value is not None and check(value)} for name, value, check in rows]
 
@@ -62,18 +66,18 @@ def all_bars(results: Results) -> dict[str, Any]:
             "floors_p50_us": {"same": _floor(results, "same"), "cross": _floor(results, "cross")}}
 
 
-def _fmt(value: Any, digits: int = 0) -> str:
+def fmt(value: Any, digits: int = 0) -> str:
     if value is None:
         return "n/a"
     return f"{value:,.{digits}f}" if isinstance(value, int | float) else str(value)
 
 
-def _fmt_bar(value: float | str | None) -> str:
+def fmt_bar(value: float | str | None) -> str:
     """Ratios and percentages with 2 decimals, rates without."""
-    return _fmt(value, 2 if isinstance(value, float) and value < 100 else 0)
+    return fmt(value, 2 if isinstance(value, float) and value < 100 else 0)
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+def table(header: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header),
             *("| " + " | ".join(row) + " |" for row in rows)]
 
@@ -86,25 +90,25 @@ def render(results: Results, bars: dict[str, Any]) -> str:
         if "error" in result:
             (idle if case.where == "idle" else traffic).append([case_id, "ERROR: " + result["error"][-80:]])
         elif case.where == "idle":
-            idle.append([case_id, _fmt(result.get("subscriptions")), _fmt(result.get("idle_cpu_pct"), 2)])
+            idle.append([case_id, fmt(result.get("subscriptions")), fmt(result.get("idle_cpu_pct"), 2)])
         elif result:
             lat, lossy = result["latency"], result["first_lossy_step"]
             traffic.append([
-                case_id, _fmt(lat["p50_us"]), _fmt(lat["p99_us"]), _fmt(lat["max_us"]), _fmt(lat["samples"]),
-                f"{lat['lost']}/{lat['sent']}", _fmt(lat["cpu_pct"], 1), _fmt(result["zero_loss_rate"]),
-                _fmt(result["zero_loss_achieved_rate"]),
+                case_id, fmt(lat["p50_us"]), fmt(lat["p99_us"]), fmt(lat["max_us"]), fmt(lat["samples"]),
+                f"{lat['lost']}/{lat['sent']}", fmt(lat["cpu_pct"], 1), fmt(result["zero_loss_rate"]),
+                fmt(result["zero_loss_achieved_rate"]),
                 f"{lossy['rate']:,}: lost {lossy['lost']}/{lossy['sent']}" if lossy else "none"])
     lines = ["## Latency (500 Hz) and zero-loss throughput (reliable, depth 1000)", ""]
-    lines += _table(["case", "p50 µs", "p99 µs", "max µs", "samples", "lost @500 Hz", "CPU % @500 Hz",
-                     "zero-loss msg/s", "achieved pub msg/s", "first lossy step"], traffic)
+    lines += table(["case", "p50 µs", "p99 µs", "max µs", "samples", "lost @500 Hz", "CPU % @500 Hz",
+                    "zero-loss msg/s", "achieved pub msg/s", "first lossy step"], traffic)
     lines += ["", "## Idle CPU (no traffic)", ""]
-    lines += _table(["case", "subscriptions", "CPU %"], idle)
+    lines += table(["case", "subscriptions", "CPU %"], idle)
     floors = bars["floors_p50_us"]
-    lines += ["", f"## Bars (raw floor p50: same-process {_fmt(floors['same'])} µs, "
-                  f"cross-process {_fmt(floors['cross'])} µs)", ""]
+    lines += ["", f"## Bars (raw floor p50: same-process {fmt(floors['same'])} µs, "
+                  f"cross-process {fmt(floors['cross'])} µs)", ""]
     default, best = bars["default"], bars["best"]
-    rows = [[d["bar"], _fmt_bar(d["value"]), "PASS" if d["pass"] else "FAIL",
-             _fmt_bar(b["value"]), "PASS" if b["pass"] else "FAIL"]
+    rows = [[d["bar"], fmt_bar(d["value"]), "PASS" if d["pass"] else "FAIL",
+             fmt_bar(b["value"]), "PASS" if b["pass"] else "FAIL"]
             for d, b in zip(default["bars"], best["bars"], strict=True)]
-    lines += _table(["bar", f"default ({default['config']})", "", f"best ({best['config']})", ""], rows)
+    lines += table(["bar", f"default ({default['config']})", "", f"best ({best['config']})", ""], rows)
     return "\n".join(lines)

@@ -1,6 +1,7 @@
-"""Run every case in its own process, then print the table and write the JSON results.
+"""Run every case of a suite in its own process, then print the table and write the JSON results.
 
-``python -m benchmarks [--quick] [--out PATH]`` or ``python benchmarks/run.py`` from the repo root.
+``python -m benchmarks [bridge|engine] [--quick] [--out PATH]`` (or ``--suite engine``; the bridge
+suite by default) or ``python benchmarks/run.py`` from the repo root.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import platform
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +23,28 @@ if not __package__:  # run as a script: make the ``benchmarks`` package importab
 
 from aiosugar.ros.domain import claim_domain
 from benchmarks.cases import CASES
+from benchmarks.engine_cases import ENGINE_CASES
+from benchmarks.engine_report import engine_bars, render_engine
 from benchmarks.report import all_bars, render
 from benchmarks.rosenv import REPO
 from benchmarks.worker import RESULT_PREFIX
 
-DEFAULT_OUT = REPO / "benchmarks/results/bridge.json"
+RESULTS = REPO / "benchmarks/results"
 CASE_TIMEOUT_S = 240
+
+
+@dataclass(frozen=True)
+class Suite:
+    """Cases run in order, where their results go, and how bars and tables are made of them."""
+
+    cases: Mapping[str, Any]
+    out: Path
+    bars: Callable[[dict[str, dict[str, Any]]], dict[str, Any]]
+    render: Callable[[dict[str, dict[str, Any]], dict[str, Any]], str]
+
+
+SUITES = {"bridge": Suite(CASES, RESULTS / "bridge.json", all_bars, render),
+          "engine": Suite(ENGINE_CASES, RESULTS / "engine.json", engine_bars, render_engine)}
 
 
 def run_case(case_id: str, env: dict[str, str], quick: bool) -> dict[str, Any]:
@@ -44,32 +63,38 @@ def run_case(case_id: str, env: dict[str, str], quick: bool) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("suite", nargs="?", choices=SUITES, default="bridge", help="suite (default bridge)")
+    parser.add_argument("--suite", dest="suite_option", choices=SUITES, help="the same, as an option")
     parser.add_argument("--quick", action="store_true", help="smaller sample counts (smoke run)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON output (default {DEFAULT_OUT})")
+    parser.add_argument("--out", type=Path, help="JSON output (default benchmarks/results/SUITE.json)")
     args = parser.parse_args(argv)
+    suite_name = args.suite_option or args.suite
+    suite = SUITES[suite_name]
+    out: Path = args.out or suite.out
     started = time.monotonic()
     results: dict[str, dict[str, Any]] = {}
     claim = claim_domain()
     domain_id = claim.domain_id
     env = {**os.environ, **claim.env()}
     try:
-        for index, case_id in enumerate(CASES, 1):
+        for index, case_id in enumerate(suite.cases, 1):
             case_start = time.monotonic()
             results[case_id] = run_case(case_id, env, args.quick)
             status = "ERROR" if "error" in results[case_id] else "ok"
-            print(f"[{index}/{len(CASES)}] {case_id}: {status} ({time.monotonic() - case_start:.1f} s)",
+            print(f"[{index}/{len(suite.cases)}] {case_id}: {status} ({time.monotonic() - case_start:.1f} s)",
                   file=sys.stderr, flush=True)
     finally:
         claim.release()
-    bars = all_bars(results)
+    bars = suite.bars(results)
     elapsed = time.monotonic() - started
-    print(render(results, bars))
+    print(suite.render(results, bars))
     print(f"\nTotal run time: {elapsed:.0f} s (ROS_DOMAIN_ID={domain_id})")
-    meta = {"quick": args.quick, "domain_id": domain_id, "run_seconds": round(elapsed, 1),
-            "python": platform.python_version(), "machine": platform.machine(), "when": time.time()}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"meta": meta, "cases": results, "bars": bars}, indent=2) + "\n")
-    print(f"Results written to {args.out}")
+    meta = {"suite": suite_name, "quick": args.quick, "domain_id": domain_id,
+            "run_seconds": round(elapsed, 1), "python": platform.python_version(),
+            "machine": platform.machine(), "when": time.time()}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"meta": meta, "cases": results, "bars": bars}, indent=2) + "\n")
+    print(f"Results written to {out}")
     return 1 if any("error" in result for result in results.values()) else 0
 
 

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from benchmarks.cases import CASES
+from benchmarks.engine_cases import ENGINE_CASES
 from benchmarks.measure import Plan
 
 #: prefix of the result line on stdout (rclpy may print other lines)
@@ -14,11 +15,12 @@ RESULT_PREFIX = "BENCH-RESULT "
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("case", choices=sorted(CASES))
+    cases = {**CASES, **ENGINE_CASES}
+    parser.add_argument("case", choices=sorted(cases))
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
     plan = Plan().quick() if args.quick else Plan()
-    print(RESULT_PREFIX + json.dumps(CASES[args.case].run(plan)), flush=True)
+    print(RESULT_PREFIX + json.dumps(cases[args.case].run(plan)), flush=True)
 
 
 if __name__ == "__main__":
