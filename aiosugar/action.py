@@ -40,6 +40,7 @@ class Action:
                              f"not {timeout!r}")
         self.timeout = timeout
         self.is_async = _is_async(method)
+        self._dynamic = bool(self.topics())
         self._check_signature()
 
     def topics(self) -> tuple[Topic, ...]:
@@ -49,6 +50,8 @@ class Action:
 
     def bind(self, data: Mapping[str, Any]) -> tuple[tuple[Any, ...], dict[str, Any]]:
         """Arguments for one run; ``data`` maps topic names to the trigger's messages."""
+        if not self._dynamic:
+            return self.args, self.kwargs
         args = tuple(self._fill(value, data) for value in self.args)
         kwargs = {key: self._fill(value, data) for key, value in self.kwargs.items()}
         return args, kwargs

@@ -173,8 +173,9 @@ class EventEngine:
 
     def _activate(self, watch: _Watch) -> None:
         assert self._tg is not None
-        watch.runner = EventRunner(watch.event, watch.actions, self._tg, self._execute, self._finished,
-                                   watch.stats, self.owner)
+        watch.runner = EventRunner(watch.event, watch.actions, self._execute, self._finished, watch.stats,
+                                   self.owner)
+        self._tg.start_soon(watch.runner.serve, name=f"aiosugar-event:{watch.event.name}")
         if watch.event.callable is not None:
             self._tg.start_soon(self._poll, watch, name=f"aiosugar-poll:{watch.event.name}")
 

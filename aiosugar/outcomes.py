@@ -8,7 +8,7 @@ from typing import Any
 from .events import Event
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Trigger:
     """One firing of an event: the data its actions see, and the receptions it consumed."""
 
@@ -25,7 +25,7 @@ class Trigger:
         return ",".join(f"{key}#{reception}" for key, reception in self.receptions.items())
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ActionOutcome:
     """Result or error of one action run (times are monotonic seconds)."""
 
@@ -41,7 +41,7 @@ class ActionOutcome:
         return self.error is None and not self.cancelled
 
 
-@dataclass
+@dataclass(slots=True)
 class EventRun:
     """A trigger and the outcomes of its actions, in order (what ``wait_for`` returns)."""
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import contextlib
+import asyncio
 import functools
 import inspect
 import logging
@@ -12,7 +12,6 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import anyio
-from anyio.abc import TaskGroup
 
 from ._log import RateLimitedLog
 from .action import Action
@@ -35,14 +34,11 @@ async def run_action(action: Action, data: Mapping[str, Any], limiter: anyio.Cap
     started = time.monotonic()
     try:
         args, kwargs = action.bind(data)
-        with anyio.fail_after(action.timeout) if action.timeout else contextlib.nullcontext():
-            if action.is_async:
-                result = await action.method(*args, **kwargs)
-            else:
-                result = await anyio.to_thread.run_sync(functools.partial(action.method, *args, **kwargs),
-                                                        limiter=limiter, abandon_on_cancel=True)
-                if inspect.isawaitable(result):
-                    result = await result
+        if action.timeout is None:
+            result = await _call(action, args, kwargs, limiter)
+        else:
+            with anyio.fail_after(action.timeout):
+                result = await _call(action, args, kwargs, limiter)
     except anyio.get_cancelled_exc_class():
         log.debug("%s: action '%s' cancelled", owner, action.name)
         raise
@@ -57,27 +53,40 @@ async def run_action(action: Action, data: Mapping[str, Any], limiter: anyio.Cap
     return outcome
 
 
+async def _call(action: Action, args: tuple[Any, ...], kwargs: dict[str, Any],
+                limiter: anyio.CapacityLimiter) -> Any:
+    if action.is_async:
+        return await action.method(*args, **kwargs)
+    result = await anyio.to_thread.run_sync(functools.partial(action.method, *args, **kwargs),
+                                            limiter=limiter, abandon_on_cancel=True)
+    return await result if inspect.isawaitable(result) else result
+
+
 class EventRunner:
     """Decides what a trigger does, given the event's busy policy, and runs accepted triggers.
 
     The event is busy from the start of a run until its actions finished plus
     ``keep_event_delay``. Actions of one trigger run in order. With ``handle_once`` the first
-    accepted trigger makes the event inert.
+    accepted trigger makes the event inert. Each event has one long-lived task in the engine's
+    task group (``serve``), woken by a future when a trigger is accepted: starting a run costs a
+    wake-up, not a task spawn. Only ``busy="restart"`` events pay for a cancel scope per run.
     """
 
-    def __init__(self, event: Event, actions: list[Action], task_group: TaskGroup,
+    def __init__(self, event: Event, actions: list[Action],
                  execute: Callable[[Action, Mapping[str, Any], Trigger], Any],
                  finished: Callable[[EventRun], None], stats: EventStats, owner: str) -> None:
         self.event = event
         self.actions = actions
         self.inert = False
-        self._tg = task_group
         self._execute = execute
         self._finished = finished
         self._stats = stats
         self._owner = owner
         self._busy = False
+        #: the trigger that made an idle event busy, until ``serve`` starts it
+        self._accepted: Trigger | None = None
         self._pending: deque[Trigger] = deque()
+        self._wakeup: asyncio.Future[None] | None = None
         self._scope: anyio.CancelScope | None = None
 
     def submit(self, trigger: Trigger) -> None:
@@ -85,7 +94,12 @@ class EventRunner:
             return
         self._stats.triggers += 1
         if not self._busy:
-            self._start(trigger)
+            self._busy = True
+            if self.event.handle_once:
+                self.inert = True
+            self._accepted = trigger
+            if self._wakeup is not None and not self._wakeup.done():
+                self._wakeup.set_result(None)
             return
         policy = self.event.busy
         if policy == "drop":
@@ -106,40 +120,44 @@ class EventRunner:
                           self.event.name)
             self._pending.append(trigger)
         else:  # restart
+            self._stats.restarted += 1
+            if self._accepted is not None:  # accepted but not started yet: start the newer one
+                self._accepted = trigger
+                return
             self._pending.clear()
             self._pending.append(trigger)
             if self._scope is not None:
-                self._stats.restarted += 1
                 self._scope.cancel()
 
-    def _start(self, trigger: Trigger) -> None:
-        self._busy = True
-        if self.event.handle_once:
-            self.inert = True
-        self._tg.start_soon(self._run, trigger, name=f"aiosugar-event:{self.event.name}")
+    async def serve(self) -> None:
+        """Run accepted triggers one after the other, for the lifetime of the engine."""
+        loop = asyncio.get_running_loop()
+        while True:
+            if self._accepted is None and not self._pending:
+                self._busy = False
+                self._wakeup = loop.create_future()
+                await self._wakeup
+            trigger, self._accepted = self._accepted or self._pending.popleft(), None
+            if self.event.busy == "restart":
+                with anyio.CancelScope() as self._scope:
+                    await self._run(trigger)
+                self._scope = None
+            else:
+                await self._run(trigger)
+            if self.inert:
+                self._pending.clear()
 
-    async def _run(self, trigger: Trigger | None) -> None:
-        try:
-            while trigger is not None:
-                self._finished(await self._run_actions(trigger))
-                if self.event.keep_event_delay:
-                    with anyio.CancelScope() as self._scope:
-                        await anyio.sleep(self.event.keep_event_delay)
-                trigger = self._pending.popleft() if self._pending and not self.inert else None
-        finally:
-            self._scope = None
-            self._busy = False
-
-    async def _run_actions(self, trigger: Trigger) -> EventRun:
+    async def _run(self, trigger: Trigger) -> None:
         run = EventRun(trigger)
         self._stats.runs += 1
-        with anyio.CancelScope() as self._scope:
+        try:
             for action in self.actions:
                 run.outcomes.append(await self._execute(action, trigger.data, trigger))
-        if self._scope.cancelled_caught:  # restarted: say which actions did not complete
-            now = time.monotonic()
-            done = len(run.outcomes)
-            run.outcomes.extend(ActionOutcome(action.name, now, now, cancelled=True)
-                                for action in self.actions[done:])
-        self._scope = None
-        return run
+        finally:
+            if len(run.outcomes) < len(self.actions):  # cut short: say which actions did not complete
+                now = time.monotonic()
+                run.outcomes.extend(ActionOutcome(action.name, now, now, cancelled=True)
+                                    for action in self.actions[len(run.outcomes):])
+            self._finished(run)
+        if self.event.keep_event_delay:
+            await anyio.sleep(self.event.keep_event_delay)
