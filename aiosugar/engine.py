@@ -59,15 +59,16 @@ class EventEngine:
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
-    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace``; without one,
-    feed messages yourself with ``feed(topic, msg)``. Topic names resolve in the node's namespace
+    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` (``trace=False``
+    saves its ~0.1 ms of CPU per run on high-rate events); without one, feed messages yourself with
+    ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries; replace it to test TTLs.
     """
 
     def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
-                 sync_workers: int = 10, shutdown_grace: float = 5.0,
+                 sync_workers: int = 10, shutdown_grace: float = 5.0, trace: bool = True,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if sync_workers < 1:
             raise ValueError(f"sync_workers must be >= 1, not {sync_workers}")
@@ -77,6 +78,7 @@ class EventEngine:
         self._node_name = node.name if node else "aiosugar"
         self._limiter = anyio.CapacityLimiter(sync_workers)
         self._grace = shutdown_grace
+        self._tracing = trace and node is not None
         self._clock = clock
         self._board = Blackboard()
         self._watches: dict[str, _Watch] = {}
@@ -138,7 +140,7 @@ class EventEngine:
         """The engine task: hosts the task group of action runs and callable pollers."""
         async with anyio.create_task_group() as tg:
             self._tg = tg
-            if self.node is not None and self._trace is None:
+            if self._tracing and self._trace is None:
                 from aiosugar_interfaces.msg import ActionTrace
 
                 self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)

@@ -68,3 +68,13 @@ async def test_dynamic_argument_and_action_trace(ros: Bridge, peer) -> None:
     assert (trace.event, trace.owner, trace.success, trace.result_json) == (
         "level_seen", "/component_a", True, "true")
     assert trace.action.endswith("check_level") and trace.trigger_id.startswith("/float_test#")
+
+
+async def test_trace_can_be_turned_off(ros: Bridge) -> None:
+    def publishers(node) -> dict:
+        return dict(node.rcl.get_publisher_names_and_types_by_node(node.name, "/"))
+
+    quiet, loud = ros.create_node("quiet"), ros.create_node("loud")
+    async with EventEngine(quiet, trace=False), EventEngine(loud):
+        assert "/quiet/action_trace" not in publishers(quiet)
+        assert "/loud/action_trace" in publishers(loud)
