@@ -24,6 +24,7 @@ from anyio.streams.memory import MemoryObjectSendStream
 
 from ._log import RateLimitedLog
 from .action import Action
+from .actions import SystemAction
 from .blackboard import Blackboard, Entry
 from .events import Event
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
@@ -101,6 +102,7 @@ class EventEngine:
         for action in actions:
             if not isinstance(action, Action):
                 raise TypeError(f"event '{event.name}': expected Action objects, not {action!r}")
+        actions = [self._own(action) for action in actions]
         if event.id in self._watches:
             self._watches[event.id].actions.extend(actions)
             return
@@ -113,6 +115,10 @@ class EventEngine:
             self._index.setdefault(key, []).append(watch)
         if self._tg is not None:
             self._activate(watch)
+
+    def _own(self, action: Action) -> Action:
+        """System actions run on this engine's node: bind them (their entities are made now)."""
+        return action.on(self.node) if isinstance(action, SystemAction) else action
 
     def _register(self, topic: Topic) -> str:
         key = topic.key(self._namespace, self._node_name)
@@ -291,7 +297,7 @@ class EventEngine:
 
     async def execute(self, action: Action, data: Mapping[str, Any] | None = None) -> ActionOutcome:
         """Run ``action`` now (not through an event), with ``data`` for its dynamic arguments."""
-        return await self._execute(action, data or {})
+        return await self._execute(self._own(action), data or {})
 
     def _finished(self, run: EventRun) -> None:
         for stream in self._streams:
