@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import ros
+from . import actions, ros
 from .action import Action, MissingTriggerData
 from .conditions import Condition, MsgPath
 from .engine import EventEngine
@@ -24,6 +24,7 @@ __all__ = [
     "MsgPath",
     "Topic",
     "Trigger",
+    "actions",
     "ros",
 ]
 __version__ = "0.1.0"
