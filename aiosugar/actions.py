@@ -84,10 +84,7 @@ def send_srv_request(srv_name: str, srv_type: Any, srv_request_msg: Any = None,
                      timeout: float | None = 5.0) -> SystemAction:
     """Call service ``srv_name`` (finding the server counts in ``timeout``); returns the response."""
     cls = resolve_type(srv_type, "srv")
-    request = cls.Request() if srv_request_msg is None else srv_request_msg
-    if not isinstance(request, cls.Request):
-        raise TypeError(f"send_srv_request: '{srv_name}' takes a {cls.Request.__name__}, "
-                        f"not {type(request).__name__}")
+    request = _message_or_default(cls.Request, srv_request_msg, f"send_srv_request: '{srv_name}'")
 
     def prepare(node: RosNode) -> Callable[[], Awaitable[Any]]:
         client = node.client(cls, srv_name)
@@ -101,10 +98,7 @@ def send_action_goal(server_name: str, server_type: Any, request_msg: Any = None
     """Send a goal to ``server_name`` and await its result (``timeout`` bounds the acceptance;
     bound the whole run with the event's ``Action`` timeout or cancellation, which cancels the goal)."""
     cls = resolve_type(server_type, "action")
-    goal = cls.Goal() if request_msg is None else request_msg
-    if not isinstance(goal, cls.Goal):
-        raise TypeError(f"send_action_goal: '{server_name}' takes a {cls.Goal.__name__}, "
-                        f"not {type(goal).__name__}")
+    goal = _message_or_default(cls.Goal, request_msg, f"send_action_goal: '{server_name}'")
 
     def prepare(node: RosNode) -> Callable[[], Awaitable[Any]]:
         client = node.action_client(cls, server_name)
@@ -116,6 +110,14 @@ def send_action_goal(server_name: str, server_type: Any, request_msg: Any = None
         return run
 
     return SystemAction(f"send_action_goal({server_name})", prepare)
+
+
+def _message_or_default(expected: type, given: Any, where: str) -> Any:
+    """``given``, or a default ``expected()`` if None; ``TypeError`` if it is another type."""
+    msg = expected() if given is None else given
+    if not isinstance(msg, expected):
+        raise TypeError(f"{where} takes a {expected.__name__}, not {type(msg).__name__}")
+    return msg
 
 
 def log(msg: str, logger_name: str | None = None) -> Action:
