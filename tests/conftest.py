@@ -42,24 +42,32 @@ class Peer:
     def __init__(self, script: str, *args: str) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, str(PEERS / script), *args],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0)
         self.lines: list[str] = []
+        self._unread = b""
 
     def wait_for_line(self, prefix: str, timeout: float = _READY_TIMEOUT_S) -> str:
-        """Block until the peer prints a line starting with ``prefix`` (its readiness signal)."""
+        """Block until the peer prints a line starting with ``prefix`` (its readiness signal).
+
+        Reads the pipe unbuffered: a buffered reader would hold lines that ``select`` cannot see.
+        """
         deadline = time.monotonic() + timeout
         assert self.proc.stdout is not None
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([self.proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
-            if not ready:
-                break
-            line = self.proc.stdout.readline()
-            if not line:
-                raise RuntimeError(f"peer exited ({self.proc.wait()}): {self.proc.stderr.read()}")
-            self.lines.append(line.rstrip("\n"))
-            if line.startswith(prefix):
-                return line.rstrip("\n")
-        raise TimeoutError(f"peer printed no '{prefix}' line within {timeout} s")
+        fd = self.proc.stdout.fileno()
+        while True:
+            while b"\n" in self._unread:
+                raw, self._unread = self._unread.split(b"\n", 1)
+                line = raw.decode()
+                self.lines.append(line)
+                if line.startswith(prefix):
+                    return line
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not select.select([fd], [], [], remaining)[0]:
+                raise TimeoutError(f"peer printed no '{prefix}' line within {timeout} s")
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                raise RuntimeError(f"peer exited ({self.proc.wait()}): {self.proc.stderr.read().decode()}")
+            self._unread += chunk
 
     def stop(self) -> int:
         """SIGINT, then SIGKILL after a grace period; returns the exit code."""

@@ -93,3 +93,11 @@ async def test_lifecycle_publisher_follows_activation(ros: Bridge) -> None:
     await node.activate()
     pub.publish(Float64(data=2.0))
     assert (await asyncio.wait_for(anext(sub), 10)).data == 2.0
+
+
+async def test_invalid_requests_from_another_process(ros: Bridge, peer) -> None:
+    ros.create_lifecycle_node("target")
+    poker = peer("lifecycle_poker.py", "target")
+    await asyncio.to_thread(poker.wait_for_line, "done")
+    assert poker.lines[1:] == ["id=99 success=False", "label=fly success=False", "id=activate success=False",
+                               "id=configure success=True", f"state={State.PRIMARY_STATE_INACTIVE}", "done"]
