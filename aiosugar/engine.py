@@ -13,20 +13,19 @@ import functools
 import inspect
 import json
 import logging
-import math
 import time
 from collections.abc import AsyncIterator, Callable, Iterable, Mapping
 from typing import Any
 
 import anyio
 from anyio.abc import TaskGroup
-from anyio.streams.memory import MemoryObjectSendStream
 
 from ._log import RateLimitedLog
 from .action import Action
 from .actions import SystemAction
 from .blackboard import Blackboard, Entry
 from .events import Event
+from .listeners import RunListeners
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
 from .ros.abc import RosNode, Subscription
 from .ros.timers import ticks
@@ -35,6 +34,10 @@ from .topics import Topic, resolve_name
 
 log = logging.getLogger("aiosugar.engine")
 _limited = RateLimitedLog(log)
+
+
+class EngineStoppedError(RuntimeError):
+    """The engine is not running (``wait_for`` outside ``async with``, or it stopped meanwhile)."""
 
 
 class _Watch:
@@ -46,6 +49,10 @@ class _Watch:
         self.actions = actions
         #: condition topic name → blackboard key
         self.keys = keys
+        #: condition topic name → the longest TTL its leaves give it (data older is not passed on)
+        self.ttl: dict[str, float] = {}
+        for topic in event.topics():
+            self.ttl[topic.name] = max(topic.data_timeout, self.ttl.get(topic.name, 0.0))
         #: topics read only by dynamic action arguments, with their keys
         self.arg_topics = arg_topics
         #: key → reception id that last fired this event (a merged record: one per topic)
@@ -88,8 +95,9 @@ class EventEngine:
         self._subscriptions: dict[str, Subscription] = {}
         self._tg: TaskGroup | None = None
         self._host: asyncio.Task[None] | None = None
-        self._streams: list[MemoryObjectSendStream[EventRun]] = []
-        self._waiters: dict[str, list[Any]] = {}
+        self._listeners = RunListeners()
+        self._waiters: dict[str, list[asyncio.Future[EventRun]]] = {}
+        self._bound: dict[SystemAction, Action] = {}
         self._trace: Any = None
 
     # -- declaration -------------------------------------------------------------------------
@@ -103,12 +111,14 @@ class EventEngine:
             if not isinstance(action, Action):
                 raise TypeError(f"event '{event.name}': expected Action objects, not {action!r}")
         actions = [self._own(action) for action in actions]
-        if event.id in self._watches:
-            self._watches[event.id].actions.extend(actions)
-            return
-        keys = {topic.name: self._register(topic) for topic in event.topics()}
+        known = self._watches.get(event.id)
+        keys = known.keys if known else {topic.name: self._register(topic) for topic in event.topics()}
         arg_topics = [(topic, self._register(topic)) for action in actions for topic in action.topics()
                       if topic.name not in keys]
+        if known is not None:
+            known.actions.extend(actions)
+            known.arg_topics.extend(arg_topics)
+            return
         watch = _Watch(event, actions, keys, arg_topics)
         self._watches[event.id] = watch
         for key in dict.fromkeys(keys.values()):
@@ -117,8 +127,12 @@ class EventEngine:
             self._activate(watch)
 
     def _own(self, action: Action) -> Action:
-        """System actions run on this engine's node: bind them (their entities are made now)."""
-        return action.on(self.node) if isinstance(action, SystemAction) else action
+        """System actions run on this engine's node: bind them once (their entities are made now)."""
+        if not isinstance(action, SystemAction):
+            return action
+        if action not in self._bound:
+            self._bound[action] = action.on(self.node)
+        return self._bound[action]
 
     def _register(self, topic: Topic) -> str:
         key = topic.key(self._namespace, self._node_name)
@@ -139,23 +153,34 @@ class EventEngine:
         ready: asyncio.Future[None] = asyncio.get_running_loop().create_future()
         self._host = asyncio.get_running_loop().create_task(self._run(ready),
                                                             name=f"aiosugar-engine:{self.owner}")
-        await ready
+        try:
+            await ready
+        except BaseException:
+            await self.__aexit__(None, None, None)
+            raise
         return self
 
     async def _run(self, ready: asyncio.Future[None]) -> None:
         """The engine task: hosts the task group of action runs and callable pollers."""
-        async with anyio.create_task_group() as tg:
-            self._tg = tg
-            if self._tracing and self._trace is None:
-                from aiosugar_interfaces.msg import ActionTrace
+        try:
+            async with anyio.create_task_group() as tg:
+                self._tg = tg
+                if self._tracing and self._trace is None:
+                    from aiosugar_interfaces.msg import ActionTrace
 
-                self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)
-            for key in self._topics:
-                self._subscribe(key)
-            for watch in self._watches.values():
-                self._activate(watch)
-            ready.set_result(None)
-            await anyio.sleep_forever()
+                    self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)
+                for key in self._topics:
+                    self._subscribe(key)
+                for watch in self._watches.values():
+                    self._activate(watch)
+                ready.set_result(None)
+                await anyio.sleep_forever()
+        except BaseException as exc:
+            if not ready.done():  # failed while starting: __aenter__ raises it
+                ready.set_exception(exc)
+            elif not isinstance(exc, asyncio.CancelledError):
+                log.exception("%s: the engine task failed; its events no longer run", self.owner)
+            raise
 
     async def __aexit__(self, *exc_info: Any) -> None:
         host, self._host = self._host, None
@@ -171,11 +196,13 @@ class EventEngine:
         if not done:
             log.error("%s: actions still running %s s after shutdown began; left behind", self.owner,
                       self._grace)
-        for stream in self._streams:
-            stream.close()
+        self._listeners.close()
+        stopped = EngineStoppedError(f"engine {self.owner} stopped")
         for waiters in self._waiters.values():
             for future in waiters:
-                future.cancel()
+                if not future.done():
+                    future.set_exception(stopped)
+        self._waiters.clear()
         if done and not host.cancelled() and host.exception() is not None:
             raise host.exception()  # type: ignore[misc]
 
@@ -220,22 +247,22 @@ class EventEngine:
         fresh: dict[str, Entry] = {}
         for name, key in watch.keys.items():
             entry = self._board.get(key, now)
-            if entry is None:
+            if entry is None or now - entry.stamp > watch.ttl[name]:
                 continue
             valid[name] = entry
             if watch.processed.get(key) != entry.reception:
                 fresh[name] = entry
         event = watch.event
         try:
-            if event.topic is not None:  # on-any
-                fire = bool(fresh)
-                if fire and event.on_change:
+            if event.topic is not None:  # on-any: the message just fed is new
+                fire = True
+                if event.on_change:
                     msg = next(iter(fresh.values())).msg
                     fire, watch.last_msg = msg != watch.last_msg, msg
             elif event.on_change:
                 assert event.condition is not None
                 value = event.condition.evaluate(valid, now)
-                fire = value and not watch.edge and bool(fresh)
+                fire = value and not watch.edge
                 watch.edge = value
             else:
                 assert event.condition is not None
@@ -292,7 +319,11 @@ class EventEngine:
                        trigger: Trigger | None = None) -> ActionOutcome:
         outcome = await run_action(action, data, self._limiter, self.owner)
         if self._trace is not None:
-            self._trace.publish(self._trace_msg(outcome, trigger))
+            try:
+                self._trace.publish(self._trace_msg(outcome, trigger))
+            except Exception as exc:  # a trace must never stop the engine
+                _limited.log(logging.ERROR, f"trace:{self.owner}",
+                             "%s: publishing the action trace failed: %r", self.owner, exc, exc_info=exc)
         return outcome
 
     async def execute(self, action: Action, data: Mapping[str, Any] | None = None) -> ActionOutcome:
@@ -300,30 +331,36 @@ class EventEngine:
         return await self._execute(self._own(action), data or {})
 
     def _finished(self, run: EventRun) -> None:
-        for stream in self._streams:
-            stream.send_nowait(run)
+        self._listeners.publish(run)
         for future in self._waiters.pop(run.event.id, ()):
             if not future.done():
                 future.set_result(run)
 
     def runs(self) -> AsyncIterator[EventRun]:
-        """Every completed run from now on, in completion order (ends when the engine stops)."""
-        send, receive = anyio.create_memory_object_stream[EventRun](math.inf)
-        self._streams.append(send)
-        return receive.__aiter__()
+        """Every completed run from now on, in completion order; ends when the engine stops.
+
+        An iterator more than 10,000 runs behind loses the oldest (logged).
+        """
+        return self._listeners.listen()
 
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
         """The next run of ``event`` to complete; ``TimeoutError`` if none within ``timeout`` s."""
         if event.id not in self._watches:
             raise ValueError(f"event '{event.name}' is not watched by {self.owner}")
-        future = asyncio.get_running_loop().create_future()
-        self._waiters.setdefault(event.id, []).append(future)
+        if self._host is None:
+            raise EngineStoppedError(f"engine {self.owner} is not running: use 'async with engine' first")
+        future: asyncio.Future[EventRun] = asyncio.get_running_loop().create_future()
+        waiters = self._waiters.setdefault(event.id, [])
+        waiters.append(future)
         try:
             with anyio.fail_after(timeout):
                 return await future
         except TimeoutError:
             raise TimeoutError(f"event '{event.name}' did not run within {timeout} s "
                                f"({self._watches[event.id].stats})") from None
+        finally:
+            if future in waiters:
+                waiters.remove(future)
 
     def stats(self, event: Event) -> EventStats:
         return self._watches[event.id].stats

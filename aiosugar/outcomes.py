@@ -74,7 +74,7 @@ class EventStats:
     runs: int = 0
     #: triggers discarded because the event was busy (``busy="drop"``)
     dropped: int = 0
-    #: pending triggers replaced by a newer one (``busy="latest"``)
+    #: pending triggers replaced by a newer one (``busy="latest"``, or ``"restart"`` before a run)
     coalesced: int = 0
     #: runs cut short by a newer trigger (``busy="restart"``)
     restarted: int = 0

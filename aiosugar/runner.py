@@ -112,22 +112,24 @@ class EventRunner:
             if len(self._pending) % _QUEUE_WARNING == 0:
                 log.warning("%s: event '%s' has %d queued triggers", self._owner, self.event.name,
                             len(self._pending))
-        elif policy == "latest":
-            if self._pending:
-                self._pending.clear()
-                self._stats.coalesced += 1
-                log.debug("%s: event '%s': pending trigger replaced by a newer one", self._owner,
-                          self.event.name)
-            self._pending.append(trigger)
-        else:  # restart
-            self._stats.restarted += 1
-            if self._accepted is not None:  # accepted but not started yet: start the newer one
-                self._accepted = trigger
-                return
+        elif policy == "latest" or self._scope is None:  # restart while waiting: newest wins
+            self._replace_pending(trigger, replace_accepted=policy == "restart")
+        else:  # restart while the actions run: cut them short
             self._pending.clear()
             self._pending.append(trigger)
-            if self._scope is not None:
-                self._scope.cancel()
+            self._stats.restarted += 1
+            self._scope.cancel()
+
+    def _replace_pending(self, trigger: Trigger, replace_accepted: bool) -> None:
+        if replace_accepted and self._accepted is not None:  # accepted but not started yet
+            self._accepted = trigger
+        elif self._pending:
+            self._pending[-1] = trigger
+        else:
+            self._pending.append(trigger)
+            return
+        self._stats.coalesced += 1
+        log.debug("%s: event '%s': pending trigger replaced by a newer one", self._owner, self.event.name)
 
     async def serve(self) -> None:
         """Run accepted triggers one after the other, for the lifetime of the engine."""
@@ -138,26 +140,27 @@ class EventRunner:
                 self._wakeup = loop.create_future()
                 await self._wakeup
             trigger, self._accepted = self._accepted or self._pending.popleft(), None
-            if self.event.busy == "restart":
-                with anyio.CancelScope() as self._scope:
-                    await self._run(trigger)
-                self._scope = None
-            else:
-                await self._run(trigger)
-            if self.inert:
-                self._pending.clear()
+            await self._run(trigger)
+            if self.event.keep_event_delay:
+                await anyio.sleep(self.event.keep_event_delay)
 
     async def _run(self, trigger: Trigger) -> None:
         run = EventRun(trigger)
         self._stats.runs += 1
         try:
-            for action in self.actions:
-                run.outcomes.append(await self._execute(action, trigger.data, trigger))
+            if self.event.busy == "restart":
+                with anyio.CancelScope() as self._scope:
+                    await self._run_actions(run)
+                self._scope = None
+            else:
+                await self._run_actions(run)
         finally:
             if len(run.outcomes) < len(self.actions):  # cut short: say which actions did not complete
                 now = time.monotonic()
                 run.outcomes.extend(ActionOutcome(action.name, now, now, cancelled=True)
                                     for action in self.actions[len(run.outcomes):])
             self._finished(run)
-        if self.event.keep_event_delay:
-            await anyio.sleep(self.event.keep_event_delay)
+
+    async def _run_actions(self, run: EventRun) -> None:
+        for action in self.actions:
+            run.outcomes.append(await self._execute(action, run.trigger.data, run.trigger))

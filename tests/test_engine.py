@@ -514,3 +514,81 @@ async def test_engine_on_a_node_subscribes_and_unsubscribes(ros, caplog) -> None
     with caplog.at_level(logging.ERROR):
         pub.publish(f(2))
     assert "raised" not in caplog.text
+
+
+async def test_restart_waits_out_keep_event_delay() -> None:
+    event = Event(A.msg.data > 1.0, busy="restart", keep_event_delay=0.2)
+    engine = EventEngine()
+    engine.add(event, Recorder().action(A.msg.data))
+    async with engine:
+        runs = engine.runs()
+        engine.feed("a", f(2))
+        (first,) = await take_runs(runs, 1)
+        engine.feed("a", f(3))  # during the delay: waits, as with "latest"
+        engine.feed("a", f(4))
+        (second,) = await take_runs(runs, 1)
+    assert second.results == [4.0]
+    assert second.outcomes[0].started - first.outcomes[0].ended >= 0.2
+    assert (engine.stats(event).restarted, engine.stats(event).coalesced) == (0, 1)
+
+
+async def test_engine_can_be_entered_again_and_stops_waiters_cleanly() -> None:
+    from aiosugar.engine import EngineStoppedError
+
+    event = Event(A.msg.data > 1.0)
+    engine = EventEngine()
+    engine.add(event, Recorder().action())
+    for _ in range(2):
+        async with engine:
+            runs = engine.runs()
+            engine.feed("a", f(2))
+            await take_runs(runs, 1)
+            pending = asyncio.ensure_future(engine.wait_for(event, 10))
+            await asyncio.sleep(0)
+        with pytest.raises(EngineStoppedError, match="stopped"):
+            await pending
+    with pytest.raises(EngineStoppedError, match="not running"):
+        await engine.wait_for(event, 1)
+
+
+async def test_adding_actions_later_subscribes_their_argument_topics() -> None:
+    event = Event(A.msg.data > 1.0)
+    recorder = Recorder()
+    engine = EventEngine()
+    engine.add(event, recorder.action("first"))
+    engine.add(event, recorder.action(B.msg.data))
+    async with engine:
+        runs = engine.runs()
+        engine.feed("b", f(7))
+        engine.feed("a", f(2))
+        (run,) = await take_runs(runs, 1)
+    assert run.ok and recorder.calls == ["first", 7.0]
+
+
+async def test_actions_never_see_data_past_its_ttl() -> None:
+    clock = Clock()
+    short = Topic("a", "Float32", data_timeout=1.0)
+    long_reader = Event(Topic("a", "Float32", data_timeout=10.0).msg.data > 100.0)
+    either = Event(B.msg.data.is_in([1.0]) | (short.msg.data > 1.0))
+    engine = EventEngine(clock=clock)
+    engine.add(long_reader, Recorder().action())
+    engine.add(either, Recorder().action())
+    async with engine:
+        runs = engine.runs()
+        engine.feed("a", f(2))
+        (first,) = await take_runs(runs, 1)
+        clock.now += 5.0
+        engine.feed("b", f(1))
+        (second,) = await take_runs(runs, 1)
+    assert "a" in first.data and "a" not in second.data
+
+
+async def test_a_failing_start_is_raised_by_async_with(ros) -> None:
+    node = ros.create_node("gone")
+    engine = EventEngine(node)
+    engine.add(Event(A), Recorder().action())
+    node.destroy()
+    with pytest.raises(Exception) as raised:  # noqa: B017 - whatever rclpy raises for a destroyed node
+        async with asyncio.timeout(10):
+            await engine.__aenter__()
+    assert not isinstance(raised.value, TimeoutError), "start failure must be raised, not hang"

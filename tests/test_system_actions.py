@@ -105,3 +105,12 @@ def test_bad_system_actions_are_refused_when_declared() -> None:
         actions.send_action_goal("/x", Fibonacci, Trigger.Request())
     with pytest.raises(TypeError, match="runs on a ROS node"):
         EventEngine().add(Event(LEVEL), actions.publish_message(ALARM, Bool()))
+
+
+async def test_execute_reuses_the_bound_entities(ros: Bridge) -> None:
+    monitor = ros.create_node("monitor")
+    publish = actions.publish_message(ALARM, Bool(data=True))
+    async with EventEngine(monitor) as engine:
+        for _ in range(3):
+            assert (await engine.execute(publish)).result == 1
+        assert monitor.rcl.count_publishers("/alarm") == 1
