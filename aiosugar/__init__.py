@@ -5,7 +5,7 @@ from __future__ import annotations
 from . import actions, ros
 from .action import Action, MissingTriggerData
 from .conditions import Condition, MsgPath
-from .engine import EventEngine
+from .engine import EngineStoppedError, EventEngine
 from .events import Event
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
 from .ros import Bridge
@@ -16,6 +16,7 @@ __all__ = [
     "ActionOutcome",
     "Bridge",
     "Condition",
+    "EngineStoppedError",
     "Event",
     "EventEngine",
     "EventRun",

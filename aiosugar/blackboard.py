@@ -32,10 +32,8 @@ class Blackboard:
         """Register a reader of ``key`` whose data expires after ``ttl`` seconds."""
         self._ttl[key] = max(ttl, self._ttl.get(key, 0.0))
 
-    def put(self, key: str, msg: Any, now: float) -> Entry:
-        entry = Entry(msg, now, next(self._receptions))
-        self._entries[key] = entry
-        return entry
+    def put(self, key: str, msg: Any, now: float) -> None:
+        self._entries[key] = Entry(msg, now, next(self._receptions))
 
     def get(self, key: str, now: float) -> Entry | None:
         entry = self._entries.get(key)

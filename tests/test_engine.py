@@ -588,7 +588,7 @@ async def test_a_failing_start_is_raised_by_async_with(ros) -> None:
     engine = EventEngine(node)
     engine.add(Event(A), Recorder().action())
     node.destroy()
-    with pytest.raises(Exception) as raised:  # noqa: B017 - whatever rclpy raises for a destroyed node
+    with pytest.raises(Exception) as raised:
         async with asyncio.timeout(10):
             await engine.__aenter__()
     assert not isinstance(raised.value, TimeoutError), "start failure must be raised, not hang"

@@ -4,6 +4,7 @@ import asyncio
 import logging
 import threading
 
+import pytest
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.lifecycle import TransitionCallbackReturn
@@ -101,3 +102,22 @@ async def test_invalid_requests_from_another_process(ros: Bridge, peer) -> None:
     await asyncio.to_thread(poker.wait_for_line, "done")
     assert poker.lines[1:] == ["id=99 success=False", "label=fly success=False", "id=activate success=False",
                                "id=configure success=True", f"state={State.PRIMARY_STATE_INACTIVE}", "done"]
+
+
+async def test_cancelled_hook_leaves_the_node_usable(ros: Bridge) -> None:
+    entered = asyncio.Event()
+
+    class Slow:
+        async def on_configure(self, _previous):
+            entered.set()
+            await asyncio.sleep(60)
+
+    node = ros.create_lifecycle_node("slow", hooks=Slow())
+    task = asyncio.create_task(node.configure())
+    await asyncio.wait_for(entered.wait(), 10)
+    task.cancel()
+    with pytest.raises(asyncio.CancelledError):
+        await task
+    assert node.state.state_id == State.PRIMARY_STATE_UNCONFIGURED
+    node._hooks = None
+    assert await node.configure()

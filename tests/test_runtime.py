@@ -90,3 +90,19 @@ def test_demo_prints_what_fired_and_exits_cleanly() -> None:
     assert done.returncode == 0, done.stderr
     assert "event 'low_battery' fired" in done.stdout
     assert "Traceback" not in done.stderr and "Exception" not in done.stderr
+
+
+async def test_closing_the_bridge_releases_pending_callers(servers) -> None:
+    from test_msgs.action import Fibonacci
+
+    bridge = Bridge()
+    await bridge.start()
+    node = bridge.create_node("leaving")
+    client = node.action_client(Fibonacci, "/peer/fibonacci")
+    goal = await node.send_goal(client, Fibonacci.Goal(order=200), timeout=10)
+    waiter = asyncio.ensure_future(goal.result())
+    feedback = asyncio.ensure_future(anext(goal.feedback()))
+    await asyncio.wait_for(feedback, 10)
+    await bridge.aclose()
+    with pytest.raises(BridgeClosedError, match="closed before an answer"):
+        await asyncio.wait_for(waiter, 5)

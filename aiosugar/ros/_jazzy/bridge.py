@@ -64,13 +64,17 @@ class JazzyBridge(RosBridge):
         if thread is None or context is None:
             return
         self._thread = None
+        self._context = None
         try:
             await thread.stop(self._stop_timeout)
-        finally:
-            for node in list(self._nodes):
-                node.destroy()
-            context.try_shutdown()
-            self._context = None
+        except TimeoutError:
+            context.try_shutdown()  # wakes a stuck executor; its nodes are left to the process exit
+            raise
+        if self._inbox is not None:
+            self._inbox.close(BridgeClosedError("the ROS bridge closed before an answer came"))
+        for node in list(self._nodes):
+            node.destroy()
+        context.try_shutdown()
 
     def create_node(self, name: str, namespace: str = "", **node_options: Any) -> JazzyNode:
         thread, inbox = self._running()

@@ -13,7 +13,10 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
+from ..._log import RateLimitedLog
+
 log = logging.getLogger("aiosugar.ros")
+_limited = RateLimitedLog(log)
 
 ExecutorKind = Literal["events", "single"]
 
@@ -21,6 +24,7 @@ ExecutorKind = Literal["events", "single"]
 # ``spin_once`` with a timeout works. The timeout only bounds how long a stop request waits
 # if ``wake()`` is missed; it costs no CPU while idle.
 _SPIN_TIMEOUT_S = 1.0
+_ERROR_BACKOFF_S = 0.01
 
 
 class ExecutorThread:
@@ -37,7 +41,6 @@ class ExecutorThread:
             self.executor = SingleThreadedExecutor(context=context)
         else:
             raise ValueError(f"executor must be 'events' or 'single', not {kind!r}")
-        self.kind = kind
         self._context = context
         self._loop = loop
         self._stopping = threading.Event()
@@ -70,10 +73,12 @@ class ExecutorThread:
                     self.executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
                 except ExternalShutdownException:
                     break
-                except Exception:
+                except Exception as exc:
                     if self._stopping.is_set():
                         break
-                    log.exception("rclpy executor raised; the executor thread keeps running")
+                    _limited.log(logging.ERROR, "spin", "rclpy executor raised %r; the executor thread keeps "
+                                 "running", exc, exc_info=exc)
+                    self._stopping.wait(_ERROR_BACKOFF_S)  # a persistent fault must not spin hot
         finally:
             with contextlib.suppress(RuntimeError):  # a closed loop has nobody waiting
                 self._loop.call_soon_threadsafe(self._stopped.set_result, None)

@@ -13,6 +13,7 @@ from .inbox import Inbox
 def adopt(rcl_future: RclFuture, inbox: Inbox) -> asyncio.Future[Any]:
     """An asyncio future that takes ``rcl_future``'s outcome, set on the loop via the Inbox."""
     loop_future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+    inbox.track(loop_future)
     rcl_future.add_done_callback(lambda done: inbox.post(_transfer, done, loop_future))
     return loop_future
 

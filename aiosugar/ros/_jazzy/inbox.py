@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import weakref
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -23,6 +24,7 @@ class Inbox:
         self._loop = loop
         self._items: deque[tuple[Callable[..., Any], tuple[Any, ...]]] = deque()
         self._scheduled = False
+        self._waiting: weakref.WeakSet[asyncio.Future[Any]] = weakref.WeakSet()
 
     def post(self, fn: Callable[..., Any], *args: Any) -> None:
         """Run ``fn(*args)`` on the loop (callable from any thread)."""
@@ -31,8 +33,20 @@ class Inbox:
             self._scheduled = True
             try:
                 self._loop.call_soon_threadsafe(self._drain)
-            except RuntimeError:
+            except RuntimeError:  # the loop is closed: nothing will ever run these
                 log.warning("event loop closed: %d pending ROS callbacks dropped", len(self._items))
+                self._items.clear()
+                self._scheduled = False
+
+    def track(self, future: asyncio.Future[Any]) -> None:
+        """A loop future that only ROS can complete: failed by ``close`` if still pending then."""
+        self._waiting.add(future)
+
+    def close(self, error: BaseException) -> None:
+        """Fail every tracked future still pending (the bridge is closing: no answer will come)."""
+        for future in list(self._waiting):
+            if not future.done():
+                future.set_exception(error)
 
     def _drain(self) -> None:
         self._scheduled = False

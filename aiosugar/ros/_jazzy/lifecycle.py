@@ -90,7 +90,11 @@ class JazzyLifecycleNode(JazzyNode):
                 return False
             initial = self.state
             machine.trigger_transition_by_id(transition_id, True)
-            code = await self._run_hook(initial)
+            try:
+                code = await self._run_hook(initial)
+            except asyncio.CancelledError:  # leave the transition state, or every later request fails
+                machine.trigger_transition_by_label(TransitionCallbackReturn.FAILURE.to_label(), True)
+                raise
             machine.trigger_transition_by_label(code.to_label(), True)
             if code == TransitionCallbackReturn.ERROR:
                 machine.trigger_transition_by_label((await self._run_hook(initial)).to_label(), True)
