@@ -32,8 +32,9 @@ class Blackboard:
         """Register a reader of ``key`` whose data expires after ``ttl`` seconds."""
         self._ttl[key] = max(ttl, self._ttl.get(key, 0.0))
 
-    def put(self, key: str, msg: Any, now: float) -> None:
-        self._entries[key] = Entry(msg, now, next(self._receptions))
+    def put(self, key: str, msg: Any, now: float) -> Entry:
+        entry = self._entries[key] = Entry(msg, now, next(self._receptions))
+        return entry
 
     def get(self, key: str, now: float) -> Entry | None:
         entry = self._entries.get(key)

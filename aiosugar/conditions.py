@@ -19,6 +19,7 @@ from .fields import FieldType, message_type, step
 from .operators import CONTAINS, EQUALITY, LIST_MEMBERSHIP, MEMBERSHIP, OPERATORS, ORDERING
 from .topics import Topic
 
+_SCALARS = frozenset({float, int, bool, str, bytes})
 #: Version of the JSON produced by ``to_json``; ``from_json`` refuses others.
 JSON_VERSION = 1
 _NO_TRUTH = ("has no truth value: combine conditions with &, | and ~ (Python's and/or/not and chained "
@@ -302,6 +303,8 @@ def resolve_path(msg: Any, path: tuple[str | int, ...]) -> tuple[bool, Any]:
             value = value[element] if isinstance(element, int) else getattr(value, element)
     except (AttributeError, IndexError, TypeError):
         return False, None
+    if type(value) in _SCALARS:
+        return True, value
     if isinstance(value, array.array):
         return True, value.tolist()
     if hasattr(value, "tolist") and hasattr(value, "dtype"):  # numpy arrays of fixed-size fields

@@ -49,6 +49,8 @@ class _Watch:
         self.actions = actions
         #: condition topic name → blackboard key
         self.keys = keys
+        #: the topic name when the condition reads one topic only (the fast path of evaluation)
+        self.single = next(iter(keys)) if len(keys) == 1 else None
         #: condition topic name → the longest TTL its leaves give it (data older is not passed on)
         self.ttl: dict[str, float] = {}
         for topic in event.topics():
@@ -208,8 +210,8 @@ class EventEngine:
 
     def _activate(self, watch: _Watch) -> None:
         assert self._tg is not None
-        watch.runner = EventRunner(watch.event, watch.actions, self._execute, self._finished, watch.stats,
-                                   self.owner)
+        watch.runner = EventRunner(watch.event, watch.actions, self._limiter, self._traced, self._finished,
+                                   watch.stats, self.owner)
         self._tg.start_soon(watch.runner.serve, name=f"aiosugar-event:{watch.event.name}")
         if watch.event.callable is not None:
             self._tg.start_soon(self._poll, watch, name=f"aiosugar-poll:{watch.event.name}")
@@ -234,24 +236,19 @@ class EventEngine:
 
     def _feed_key(self, key: str, msg: Any) -> None:
         now = self._clock()
-        self._board.put(key, msg, now)
+        entry = self._board.put(key, msg, now)
         for watch in self._index.get(key, ()):
-            self._evaluate(watch, now)
+            self._evaluate(watch, entry, now)
 
-    def _evaluate(self, watch: _Watch, now: float) -> None:
+    def _evaluate(self, watch: _Watch, fed: Entry, now: float) -> None:
         runner = watch.runner
         if runner is None or runner.inert:
             return
         watch.stats.evaluations += 1
-        valid: dict[str, Entry] = {}
-        fresh: dict[str, Entry] = {}
-        for name, key in watch.keys.items():
-            entry = self._board.get(key, now)
-            if entry is None or now - entry.stamp > watch.ttl[name]:
-                continue
-            valid[name] = entry
-            if watch.processed.get(key) != entry.reception:
-                fresh[name] = entry
+        if watch.single is not None:  # one topic: the entry just fed is the whole view, and fresh
+            valid = fresh = {watch.single: fed}
+        else:
+            valid, fresh = self._views(watch, now)
         event = watch.event
         try:
             if event.topic is not None:  # on-any: the message just fed is new
@@ -280,7 +277,22 @@ class EventEngine:
         data = {name: entry.msg for name, entry in valid.items()}
         runner.submit(Trigger(event, self._with_arg_topics(watch, data, now), receptions, now))
 
+    def _views(self, watch: _Watch, now: float) -> tuple[dict[str, Entry], dict[str, Entry]]:
+        """The event's valid entries (within TTL) and, among them, those it has not fired on."""
+        valid: dict[str, Entry] = {}
+        fresh: dict[str, Entry] = {}
+        for name, key in watch.keys.items():
+            entry = self._board.get(key, now)
+            if entry is None or now - entry.stamp > watch.ttl[name]:
+                continue
+            valid[name] = entry
+            if watch.processed.get(key) != entry.reception:
+                fresh[name] = entry
+        return valid, fresh
+
     def _with_arg_topics(self, watch: _Watch, data: dict[str, Any], now: float) -> dict[str, Any]:
+        if not watch.arg_topics:
+            return data
         for topic, key in watch.arg_topics:
             entry = self._board.get(key, now)
             if entry is not None and now - entry.stamp <= topic.data_timeout:
@@ -315,20 +327,21 @@ class EventEngine:
 
     # -- actions and outcomes ----------------------------------------------------------------
 
-    async def _execute(self, action: Action, data: Mapping[str, Any],
-                       trigger: Trigger | None = None) -> ActionOutcome:
-        outcome = await run_action(action, data, self._limiter, self.owner)
-        if self._trace is not None:
-            try:
-                self._trace.publish(self._trace_msg(outcome, trigger))
-            except Exception as exc:  # a trace must never stop the engine
-                _limited.log(logging.ERROR, f"trace:{self.owner}",
-                             "%s: publishing the action trace failed: %r", self.owner, exc, exc_info=exc)
-        return outcome
+    def _traced(self, outcome: ActionOutcome, trigger: Trigger | None) -> None:
+        """Publish the outcome on the trace topic (when the engine has one)."""
+        if self._trace is None:
+            return
+        try:
+            self._trace.publish(self._trace_msg(outcome, trigger))
+        except Exception as exc:  # a trace must never stop the engine
+            _limited.log(logging.ERROR, f"trace:{self.owner}",
+                         "%s: publishing the action trace failed: %r", self.owner, exc, exc_info=exc)
 
     async def execute(self, action: Action, data: Mapping[str, Any] | None = None) -> ActionOutcome:
         """Run ``action`` now (not through an event), with ``data`` for its dynamic arguments."""
-        return await self._execute(self._own(action), data or {})
+        outcome = await run_action(self._own(action), data or {}, self._limiter, self.owner)
+        self._traced(outcome, None)
+        return outcome
 
     def _finished(self, run: EventRun) -> None:
         self._listeners.publish(run)

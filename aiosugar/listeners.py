@@ -54,6 +54,8 @@ class RunListeners:
         return _iterate(listener)
 
     def publish(self, run: EventRun) -> None:
+        if not len(self._listeners):  # the hot path: nobody iterates
+            return
         for listener in list(self._listeners):
             listener.push(run)
 

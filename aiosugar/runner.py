@@ -34,7 +34,9 @@ async def run_action(action: Action, data: Mapping[str, Any], limiter: anyio.Cap
     started = time.monotonic()
     try:
         args, kwargs = action.bind(data)
-        if action.timeout is None:
+        if action.timeout is None and action.is_async:  # the hot path: no extra coroutine
+            result = await action.method(*args, **kwargs)
+        elif action.timeout is None:
             result = await _call(action, args, kwargs, limiter)
         else:
             with anyio.fail_after(action.timeout):
@@ -72,13 +74,14 @@ class EventRunner:
     wake-up, not a task spawn. Only ``busy="restart"`` events pay for a cancel scope per run.
     """
 
-    def __init__(self, event: Event, actions: list[Action],
-                 execute: Callable[[Action, Mapping[str, Any], Trigger], Any],
+    def __init__(self, event: Event, actions: list[Action], limiter: anyio.CapacityLimiter,
+                 traced: Callable[[ActionOutcome, Trigger | None], None],
                  finished: Callable[[EventRun], None], stats: EventStats, owner: str) -> None:
         self.event = event
         self.actions = actions
         self.inert = False
-        self._execute = execute
+        self._limiter = limiter
+        self._traced = traced
         self._finished = finished
         self._stats = stats
         self._owner = owner
@@ -162,5 +165,8 @@ class EventRunner:
             self._finished(run)
 
     async def _run_actions(self, run: EventRun) -> None:
+        trigger = run.trigger
         for action in self.actions:
-            run.outcomes.append(await self._execute(action, run.trigger.data, run.trigger))
+            outcome = await run_action(action, trigger.data, self._limiter, self._owner)
+            self._traced(outcome, trigger)
+            run.outcomes.append(outcome)

@@ -16,6 +16,7 @@ from collections.abc import AsyncIterator, Awaitable, Callable, Coroutine, Itera
 from dataclasses import dataclass, field
 from typing import Any
 
+import uvloop
 from std_msgs.msg import Float64
 
 from aiosugar import Action, Event, EventEngine, EventStats, Topic
@@ -377,17 +378,20 @@ async def scaling(plan: Plan) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class EngineCase:
-    """One engine-suite case: an async body run on a fresh asyncio loop."""
+    """One engine-suite case: an async body run on a fresh asyncio (or uvloop) loop."""
 
     id: str
     body: Callable[[Plan], Awaitable[dict[str, Any]]]
+    loop: str = "asyncio"
 
     def run(self, plan: Plan) -> dict[str, Any]:
-        with asyncio.Runner() as runner:
+        loop_factory = uvloop.new_event_loop if self.loop == "uvloop" else None
+        with asyncio.Runner(loop_factory=loop_factory) as runner:
             return runner.run(self.body(plan))  # type: ignore[arg-type]
 
 
 #: every engine case, in run order, by id
 ENGINE_CASES: dict[str, EngineCase] = {case.id: case for case in (
-    EngineCase("engine-overhead", overhead), EngineCase("engine-scaling", scaling),
+    EngineCase("engine-overhead", overhead), EngineCase("engine-overhead-uvloop", overhead, "uvloop"),
+    EngineCase("engine-scaling", scaling),
     EngineCase("engine-sustained", sustained), EngineCase("engine-isolation", isolation))}

@@ -19,6 +19,8 @@ def engine_bars(results: Results) -> dict[str, Any]:
     """The four bars of the engine suite (and the figures they compare)."""
     bridge_p50 = _get(results, "engine-overhead", "bridge", "p50_us")
     engine_p50 = _get(results, "engine-overhead", "engine", "p50_us")
+    uv_bridge_p50 = _get(results, "engine-overhead-uvloop", "bridge", "p50_us")
+    uv_engine_p50 = _get(results, "engine-overhead-uvloop", "engine", "p50_us")
     one = _get(results, "engine-scaling", "configs", "false-1", "us_per_msg")
     others = _get(results, "engine-scaling", "configs", "false-1+other-1000", "us_per_msg")
     r2 = _get(results, "engine-scaling", "fits", "false", "r2")
@@ -27,6 +29,8 @@ def engine_bars(results: Results) -> dict[str, Any]:
     blocking_p99 = _get(results, "engine-isolation", "blocking", "p99_us")
     return {"bars": check_bars([
         ("engine p50 / bridge-alone p50, cross-process (<= 1.5)", ratio(engine_p50, bridge_p50),
+         lambda v: v <= 1.5),
+        ("same under uvloop (the loop bringup uses) (<= 1.5)", ratio(uv_engine_p50, uv_bridge_p50),
          lambda v: v <= 1.5),
         ("1 event + 1000 on other topics / 1 event, µs per msg (<= 1.2)", ratio(others, one),
          lambda v: v <= 1.2),
@@ -58,9 +62,11 @@ def render_engine(results: Results, bars: dict[str, Any]) -> str:
     overhead = results.get("engine-overhead", {})
     isolation = results.get("engine-isolation", {})
     lines += ["## (1) Publish → action start, cross-process, 500 Hz, alternating rounds", ""]
-    lines += table(latency_header, _latency_rows(overhead, {
-        "bridge": "bridge alone (loop-side handler)", "engine": "engine: 1 event → async action",
-        "task": "reference: handler → asyncio.create_task(async action)"}))
+    arms = {"bridge": "bridge alone (loop-side handler)", "engine": "engine: 1 event → async action",
+            "task": "reference: handler → asyncio.create_task(async action)"}
+    lines += table(latency_header, _latency_rows(overhead, arms))
+    lines += ["", "Same, under uvloop:", ""]
+    lines += table(latency_header, _latency_rows(results.get("engine-overhead-uvloop", {}), arms))
     lines += ["", "## (2) Engine cost per message against events on the topic (in-process)", ""]
     configs = _get(results, "engine-scaling", "configs") or {}
     rows = []
