@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from . import actions, ros
 from .action import Action, MissingTriggerData
+from .component import BaseComponent, ComponentConfig
 from .conditions import Condition, MsgPath
+from .decorators import component_action, component_fallback
 from .engine import EngineStoppedError, EventEngine
 from .events import Event
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
@@ -14,7 +16,9 @@ from .topics import Topic
 __all__ = [
     "Action",
     "ActionOutcome",
+    "BaseComponent",
     "Bridge",
+    "ComponentConfig",
     "Condition",
     "EngineStoppedError",
     "Event",
@@ -26,6 +30,8 @@ __all__ = [
     "Topic",
     "Trigger",
     "actions",
+    "component_action",
+    "component_fallback",
     "ros",
 ]
 __version__ = "0.1.0"

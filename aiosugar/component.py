@@ -1,0 +1,270 @@
+"""Components: lifecycle nodes that own actions, inputs and outputs (Sugarcoat's ``BaseComponent``).
+
+A component is declared in a recipe and gets its ROS node only when it is attached to a bridge
+(``await component.attach(bridge)``), so the same declaration can run in this process or, later,
+in a child process. Its lifecycle runs on the loop: the hooks below are the lifecycle node's
+transition callbacks, and subclasses extend them through ``custom_on_*`` (``def`` or ``async def``).
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import json
+import logging
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import anyio
+from aiosugar_interfaces.msg import ComponentStatus
+from aiosugar_interfaces.srv import ExecuteMethod
+from rclpy.validate_node_name import validate_node_name
+
+from .action import Action
+from .decorators import action_info, component_action
+from .engine import EventEngine
+from .events import Event
+from .ros.abc import RosBridge, Subscription
+from .ros.timers import LoopTimer
+from .topics import Topic
+
+log = logging.getLogger("aiosugar.component")
+
+RUN_TYPES = ("timed", "event", "server", "action_server")
+
+
+@dataclass
+class ComponentConfig:
+    """Settings of a component: ``loop_rate`` (Hz) of the ``timed`` run type's step, ``run_type``."""
+
+    loop_rate: float = 100.0
+    run_type: str = "timed"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.loop_rate, bool) or not isinstance(self.loop_rate, int | float) \
+                or not 1e-4 <= self.loop_rate <= 1e9:
+            raise ValueError(f"loop_rate must be within 1e-4..1e9 Hz, not {self.loop_rate!r}")
+        run_type = str(self.run_type).lower()
+        if run_type not in RUN_TYPES:
+            raise ValueError(f"run_type must be one of {RUN_TYPES}, not {self.run_type!r}")
+        if run_type in ("server", "action_server"):
+            raise NotImplementedError(f"run_type '{run_type}' is not implemented yet")
+        self.run_type = run_type
+
+
+class BaseComponent:
+    """A lifecycle node with inputs (subscribed on activation), outputs (``publishers_dict``),
+    events routed to it, a ``timed`` step and the ``execute_method`` service.
+
+    - configure: ``custom_on_configure()``.
+    - activate: output publishers, input subscriptions (latest message in ``inputs_msgs``), the
+      events routed with ``add_event`` (an engine on the component's node), the ``timed`` step
+      (``_execution_step``, ``def`` or ``async def``, every ``1/config.loop_rate`` s), a healthy
+      status on ``<name>/status``, then ``custom_on_activate()``.
+    - deactivate: all of that stopped and destroyed, then ``custom_on_deactivate()``.
+    - ``<name>/execute_method`` (``aiosugar_interfaces/srv/ExecuteMethod``) calls a method decorated
+      with ``@component_action`` / ``@component_fallback`` with JSON keyword arguments.
+    """
+
+    __aiosugar_component__ = True
+
+    def __init__(self, component_name: str, inputs: Iterable[Topic] | None = None,
+                 outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None) -> None:
+        validate_node_name(component_name)
+        self.node_name = component_name
+        self.inputs = _topics(inputs, "inputs")
+        self.outputs = _topics(outputs, "outputs")
+        self.config = config or ComponentConfig()
+        self.node: Any = None
+        self.publishers_dict: dict[str, Any] = {}
+        self.inputs_msgs: dict[str, Any] = {}
+        self._events: list[tuple[Event, list[Action]]] = []
+        self._engine: EventEngine | None = None
+        self._subscriptions: list[Subscription] = []
+        self._timer: LoopTimer | None = None
+        self._status: Any = None
+
+    # -- declaration and attachment ----------------------------------------------------------
+
+    def add_event(self, event: Event, actions: Action | Iterable[Action]) -> None:
+        """Watch ``event`` in this component (while active) and run ``actions`` here."""
+        actions = [actions] if isinstance(actions, Action) else list(actions)
+        self._events.append((event, actions))
+
+    async def attach(self, bridge: RosBridge, namespace: str = "") -> Any:
+        """Create the component's lifecycle node on ``bridge`` (unconfigured)."""
+        if self.node is not None:
+            raise RuntimeError(f"component '{self.node_name}' is already attached")
+        self.node = bridge.create_lifecycle_node(self.node_name, namespace, hooks=self)
+        self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
+        return self.node
+
+    @property
+    def lifecycle_state(self) -> str:
+        """``unconfigured``, ``inactive``, ``active``, ``finalized``, a transition, or ``detached``."""
+        return "detached" if self.node is None else self.node.state.label
+
+    # -- lifecycle hooks (called by the lifecycle node, on the loop) -------------------------
+
+    async def on_configure(self, _previous: Any) -> bool | None:
+        return await _maybe_await(self.custom_on_configure())
+
+    async def on_activate(self, _previous: Any) -> bool | None:
+        node = self.node
+        for topic in self.outputs:
+            self.publishers_dict[topic.name] = node.publisher(topic.name, topic.ros_msg_type,
+                                                              topic.qos_profile)
+        for topic in self.inputs:
+            self._subscriptions.append(node.subscribe(topic.name, topic.ros_msg_type, topic.qos_profile,
+                                                      handler=functools.partial(self._on_input, topic.name)))
+        if self._events:
+            self._engine = EventEngine(node)
+            for event, actions in self._events:
+                self._engine.add(event, actions)
+            await self._engine.__aenter__()
+        if self.config.run_type == "timed":
+            self._timer = node.timer(1.0 / self.config.loop_rate, self._execution_step)
+        if self._status is None:
+            self._status = node.publisher(f"{self.node_name}/status", ComponentStatus, 1)
+        self._status.publish(ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, msg="Running - Healthy"))
+        return await _maybe_await(self.custom_on_activate())
+
+    async def on_deactivate(self, _previous: Any) -> bool | None:
+        await self._stop_running()
+        return await _maybe_await(self.custom_on_deactivate())
+
+    async def on_cleanup(self, _previous: Any) -> bool | None:
+        return await _maybe_await(self.custom_on_cleanup())
+
+    async def on_shutdown(self, _previous: Any) -> bool | None:
+        await self._stop_running()
+        return await _maybe_await(self.custom_on_shutdown())
+
+    async def _stop_running(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        if self._engine is not None:
+            engine, self._engine = self._engine, None
+            await engine.__aexit__(None, None, None)
+        for subscription in self._subscriptions:
+            subscription.close()
+        self._subscriptions.clear()
+        for publisher in self.publishers_dict.values():
+            self.node.rcl.destroy_publisher(publisher)
+        self.publishers_dict.clear()
+
+    def _on_input(self, name: str, msg: Any) -> None:
+        self.inputs_msgs[name] = msg
+
+    # -- what subclasses override --------------------------------------------------------------
+
+    def custom_on_configure(self) -> Any:
+        """Extra configuration (``def`` or ``async def``); a False result fails the transition."""
+
+    def custom_on_activate(self) -> Any:
+        """Extra activation work."""
+
+    def custom_on_deactivate(self) -> Any:
+        """Extra deactivation work."""
+
+    def custom_on_cleanup(self) -> Any:
+        """Extra cleanup work."""
+
+    def custom_on_shutdown(self) -> Any:
+        """Extra shutdown work."""
+
+    def _execution_step(self) -> Any:
+        """One step of the ``timed`` run type (``def`` or ``async def``); the default does nothing."""
+
+    # -- built-in component actions ------------------------------------------------------------
+
+    @component_action
+    async def start(self) -> bool:
+        """Configure if needed, then activate; True when ACTIVE."""
+        if self.lifecycle_state == "active":
+            return True
+        if self.lifecycle_state == "unconfigured" and not await self.node.configure():
+            return False
+        return await self.node.activate()
+
+    @component_action
+    async def stop(self) -> bool:
+        """Deactivate; True when no longer ACTIVE."""
+        if self.lifecycle_state != "active":
+            return True
+        return await self.node.deactivate()
+
+    @component_action
+    async def restart(self, wait_time: float | None = None) -> bool:
+        """Stop, wait ``wait_time`` seconds, start."""
+        valid = wait_time is None or (isinstance(wait_time, int | float) and 0 <= wait_time < math.inf)
+        if not valid:
+            raise ValueError(f"wait_time must be a non-negative number of seconds, not {wait_time!r}")
+        if not await self.stop():
+            return False
+        if wait_time:
+            await anyio.sleep(wait_time)
+        return await self.start()
+
+    # -- execute_method --------------------------------------------------------------------------
+
+    async def _execute_method(self, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
+        """Sugarcoat's mapping: bool → success (True also as ``"true"``), None → success and no
+        JSON, anything else → its JSON (or success with an error message if not serialisable)."""
+        response = ExecuteMethod.Response()
+        if action_info(getattr(type(self), request.name, None)) is None:
+            response.error_msg = (f"component '{self.node_name}' does not have a method with requested "
+                                  f"name '{request.name}' decorated with @component_action or "
+                                  "@component_fallback")
+            return response
+        try:
+            kwargs = json.loads(request.kwargs_json) if request.kwargs_json.strip() else {}
+            if not isinstance(kwargs, dict):
+                raise ValueError(f"expected a JSON object, got {type(kwargs).__name__}")
+        except ValueError as exc:
+            response.error_msg = f"invalid kwargs_json for '{request.name}': {exc}"
+            return response
+        method = getattr(self, request.name)
+        try:
+            if inspect.iscoroutinefunction(method):
+                result = await method(**kwargs)
+            else:
+                result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs))
+        except Exception as exc:
+            log.warning("%s: execute_method '%s' raised %r", self.node_name, request.name, exc)
+            response.error_msg = f"'{request.name}' raised {type(exc).__name__}: {exc}"
+            return response
+        _fill_response(response, request.name, result)
+        return response
+
+
+def _fill_response(response: ExecuteMethod.Response, name: str, result: Any) -> None:
+    if isinstance(result, bool):
+        response.success = result
+        if result:
+            response.response_json = "true"
+        else:
+            response.error_msg = f"'{name}' returned False"
+        return
+    response.success = True
+    if result is None:
+        return
+    try:
+        response.response_json = json.dumps(result)
+    except (TypeError, ValueError) as exc:
+        response.error_msg = f"result of '{name}' is not JSON serializable: {exc}"
+
+
+async def _maybe_await(value: Any) -> Any:
+    return await value if inspect.isawaitable(value) else value
+
+
+def _topics(topics: Iterable[Topic] | None, what: str) -> list[Topic]:
+    found = list(topics or [])
+    for topic in found:
+        if not isinstance(topic, Topic):
+            raise TypeError(f"{what} must be Topic objects, not {topic!r}")
+    return found

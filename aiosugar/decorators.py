@@ -1,0 +1,76 @@
+"""``@component_action`` and ``@component_fallback``: the methods a component exposes.
+
+Only decorated methods can be executed through a component's ``execute_method`` service (and,
+in a launched system, routed to it from events). Both work bare or with arguments, on ``def`` and
+``async def`` methods.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+class ComponentStateError(RuntimeError):
+    """A component method was called in a lifecycle state it does not run in."""
+
+
+@dataclass(frozen=True)
+class ActionInfo:
+    """What a decorator records on the method (``method.__aiosugar_action__``)."""
+
+    kind: Literal["action", "fallback"]
+    description: str
+    #: lifecycle state labels the method may run in (empty: any)
+    states: tuple[str, ...]
+
+
+def component_action(fn: F | None = None, *, description: str | None = None, active: bool = False) -> Any:
+    """Mark a component method as an action; ``active=True`` refuses calls unless the component is ACTIVE."""
+    return _decorate(fn, "action", description, ("active",) if active else ())
+
+
+def component_fallback(fn: F | None = None, *, description: str | None = None) -> Any:
+    """Mark a component method as a fallback; it runs while the component is (in)active or activating."""
+    return _decorate(fn, "fallback", description, ("active", "inactive", "activating"))
+
+
+def action_info(method: Any) -> ActionInfo | None:
+    return getattr(method, "__aiosugar_action__", None)
+
+
+def _decorate(fn: F | None, kind: Literal["action", "fallback"], description: str | None,
+              states: tuple[str, ...]) -> Any:
+    def mark(method: F) -> F:
+        info = ActionInfo(kind, description or inspect.getdoc(method) or "", states)
+        wrapped = _guarded(method, states) if states else method
+        wrapped.__aiosugar_action__ = info  # type: ignore[attr-defined]
+        return wrapped
+
+    return mark(fn) if fn is not None else mark
+
+
+def _guarded(method: F, states: tuple[str, ...]) -> F:
+    def check(self: Any) -> None:
+        state = self.lifecycle_state
+        if state not in states:
+            raise ComponentStateError(f"{type(self).__name__}.{method.__name__} runs only in state "
+                                      f"{' / '.join(states)}; the component is {state}")
+
+    if inspect.iscoroutinefunction(method):
+        @functools.wraps(method)
+        async def guarded_async(self: Any, *args: Any, **kwargs: Any) -> Any:
+            check(self)
+            return await method(self, *args, **kwargs)
+        return guarded_async  # type: ignore[return-value]
+
+    @functools.wraps(method)
+    def guarded(self: Any, *args: Any, **kwargs: Any) -> Any:
+        check(self)
+        return method(self, *args, **kwargs)
+    return guarded  # type: ignore[return-value]
