@@ -58,5 +58,9 @@ class LoopTimer(Timer):
             except Exception:
                 log.exception("%s callback raised; the timer keeps running", self._name)
 
+    @property
+    def active(self) -> bool:
+        return not self._task.done()
+
     def cancel(self) -> None:
         self._task.cancel()

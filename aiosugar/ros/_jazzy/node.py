@@ -93,7 +93,7 @@ class JazzyNode(RosNode):
 
     def timer(self, period: float, callback: Callable[[], Awaitable[None] | None]) -> LoopTimer:
         timer = LoopTimer(period, callback, name=f"timer of {self.fully_qualified_name}")
-        self._timers.append(timer)
+        self._timers = [*(t for t in self._timers if t.active), timer]  # forget cancelled ones
         return timer
 
     def destroy(self) -> None:
