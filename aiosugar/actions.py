@@ -1,4 +1,5 @@
-"""Prebuilt system actions: publish, call a service, send an action goal, log.
+"""Prebuilt actions: publish, call a service, send an action goal (system actions), start, stop and
+restart a component (lifecycle actions), log.
 
 They run on the owner's ROS node (in a launched system that owner is the Monitor). A
 ``SystemAction`` declared in a recipe is bound to an owner's node when the owner's engine takes
@@ -118,6 +119,32 @@ def _message_or_default(expected: type, given: Any, where: str) -> Any:
     if not isinstance(msg, expected):
         raise TypeError(f"{where} takes a {expected.__name__}, not {type(msg).__name__}")
     return msg
+
+
+class LifecycleAction(Action):
+    """Start, stop or restart a component: run by the Launcher (which owns the processes)."""
+
+    def __init__(self, component: Any, transition: str, **kwargs: Any) -> None:
+        method = getattr(component, transition, None)
+        if not getattr(type(component), "__aiosugar_component__", False) or method is None:
+            raise TypeError(f"{transition}: expected a component, not {component!r}")
+        self.component = component
+        super().__init__(method, kwargs=kwargs, name=f"{transition}({component.node_name})")
+
+
+def start(component: Any) -> LifecycleAction:
+    """Configure if needed and activate ``component``."""
+    return LifecycleAction(component, "start")
+
+
+def stop(component: Any) -> LifecycleAction:
+    """Deactivate ``component``."""
+    return LifecycleAction(component, "stop")
+
+
+def restart(component: Any, wait_time: float | None = None) -> LifecycleAction:
+    """Deactivate, wait ``wait_time`` seconds, activate ``component``."""
+    return LifecycleAction(component, "restart", wait_time=wait_time)
 
 
 def log(msg: str, logger_name: str | None = None) -> Action:

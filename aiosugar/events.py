@@ -125,13 +125,19 @@ class Event:
                      id=data["id"])
 
 
+def component_owner(fn: Any) -> Any | None:
+    """The component ``fn`` is a bound method of, or None."""
+    owner = getattr(fn, "__self__", None)
+    return owner if getattr(type(owner), "__aiosugar_component__", False) else None
+
+
 def is_component_action(fn: Any) -> bool:
     """A bound method of a component (or of any ROS node): what runs in a component's process."""
+    if component_owner(fn) is not None:
+        return True
     owner = getattr(fn, "__self__", None)
     if owner is None:
         return False
-    if getattr(type(owner), "__aiosugar_component__", False):
-        return True
     try:
         from rclpy.node import Node
     except ImportError:  # pragma: no cover - rclpy is a dependency
