@@ -9,6 +9,8 @@ from .conditions import Condition, MsgPath
 from .decorators import component_action, component_fallback
 from .engine import EngineStoppedError, EventEngine
 from .events import Event
+from .launcher import Launcher
+from .monitor import Monitor
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
 from .ros import Bridge
 from .topics import Topic
@@ -25,7 +27,9 @@ __all__ = [
     "EventEngine",
     "EventRun",
     "EventStats",
+    "Launcher",
     "MissingTriggerData",
+    "Monitor",
     "MsgPath",
     "Topic",
     "Trigger",

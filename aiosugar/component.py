@@ -81,6 +81,7 @@ class BaseComponent:
         self.publishers_dict: dict[str, Any] = {}
         self.inputs_msgs: dict[str, Any] = {}
         self._events: list[tuple[Event, list[Action]]] = []
+        self._routed: list[tuple[Event, list[Action]]] = []
         self._engine: EventEngine | None = None
         self._subscriptions: list[Subscription] = []
         self._timer: LoopTimer | None = None
@@ -93,13 +94,30 @@ class BaseComponent:
         actions = [actions] if isinstance(actions, Action) else list(actions)
         self._events.append((event, actions))
 
-    async def attach(self, bridge: RosBridge, namespace: str = "") -> Any:
-        """Create the component's lifecycle node on ``bridge`` (unconfigured)."""
+    async def attach(self, bridge: RosBridge, namespace: str = "",
+                     routed: Iterable[tuple[Event, list[Action]]] = ()) -> Any:
+        """Create the component's lifecycle node on ``bridge`` (unconfigured); ``routed`` are the
+        events a launcher routed here (watched, with ``add_event``'s, while active)."""
         if self.node is not None:
             raise RuntimeError(f"component '{self.node_name}' is already attached")
+        self._routed = list(routed)
         self.node = bridge.create_lifecycle_node(self.node_name, namespace, hooks=self)
         self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
         return self.node
+
+    async def detach(self) -> None:
+        """Shut the component down (if it still runs) and destroy its node."""
+        if self.node is None:
+            return
+        if self.lifecycle_state not in ("finalized", "unconfigured"):
+            await self.node.shutdown()
+        self.node.destroy()
+        self.node = None
+
+    @property
+    def engine(self) -> EventEngine | None:
+        """The engine of its events while active (None otherwise)."""
+        return self._engine
 
     @property
     def lifecycle_state(self) -> str:
@@ -119,9 +137,9 @@ class BaseComponent:
         for topic in self.inputs:
             self._subscriptions.append(node.subscribe(topic.name, topic.ros_msg_type, topic.qos_profile,
                                                       handler=functools.partial(self._on_input, topic.name)))
-        if self._events:
+        if self._events or self._routed:
             self._engine = EventEngine(node)
-            for event, actions in self._events:
+            for event, actions in [*self._events, *self._routed]:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()
         if self.config.run_type == "timed":

@@ -375,6 +375,9 @@ class EventEngine:
             if future in waiters:
                 waiters.remove(future)
 
+    def watches(self, event: Event) -> bool:
+        return event.id in self._watches
+
     def stats(self, event: Event) -> EventStats:
         return self._watches[event.id].stats
 

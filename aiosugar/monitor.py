@@ -1,0 +1,61 @@
+"""The Monitor: the main process's node that evaluates the events no component owns."""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import UInt64
+
+from .action import Action
+from .engine import EventEngine
+from .events import Event
+from .ros.abc import RosBridge
+from .routing import BridgeRoute, RoutingPlan
+from .topics import Topic
+
+#: Bridge topics: reliable and transient-local, so a component that subscribes late still gets
+#: the last triggers (up to the depth); each message carries the trigger's sequence number.
+BRIDGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def bridge_event(route: BridgeRoute) -> Event:
+    """The component's side of a bridge: every message on the bridge topic fires the actions."""
+    event = route.event
+    return Event(Topic(route.topic, UInt64, qos_profile=BRIDGE_QOS), busy=event.busy,
+                 keep_event_delay=event.keep_event_delay, name=f"{event.name}@{route.component}")
+
+
+class Monitor:
+    """Runs the Monitor's part of a routing plan on a node named ``monitor``: system actions,
+    the Launcher's actions (same loop: an in-process hand-off), and one long-lived publisher per
+    bridge topic that signals a callable event's trigger to its component."""
+
+    def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "") -> None:
+        self.node = bridge.create_node("monitor", namespace)
+        self.engine = EventEngine(self.node)
+        for route in (*plan.monitor, *plan.launcher):
+            self.engine.add(route.event, list(route.actions))
+        for bridge_route in plan.bridges:
+            self.engine.add(bridge_route.event, self._signal(bridge_route))
+
+    def _signal(self, route: BridgeRoute) -> Action:
+        publisher = self.node.publisher(route.topic, UInt64, BRIDGE_QOS)
+        sequence = itertools.count(1)
+
+        async def signal() -> int:
+            number = next(sequence)
+            publisher.publish(UInt64(data=number))
+            return number
+
+        return Action(signal, name=f"bridge({route.topic})")
+
+    async def __aenter__(self) -> Monitor:
+        await self.engine.__aenter__()
+        return self
+
+    async def __aexit__(self, *exc_info: Any) -> None:
+        await self.engine.__aexit__(*exc_info)
+        self.node.destroy()
