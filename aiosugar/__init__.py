@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from . import actions, ros
 from .action import Action, MissingTriggerData
-from .component import BaseComponent, ComponentConfig
+from .component import BaseComponent
 from .conditions import Condition, MsgPath
+from .config import ComponentConfig
 from .decorators import component_action, component_fallback
 from .engine import EngineStoppedError, EventEngine
 from .events import Event

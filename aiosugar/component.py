@@ -14,7 +14,6 @@ import json
 import logging
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
 from typing import Any
 
 import anyio
@@ -23,6 +22,7 @@ from aiosugar_interfaces.srv import ExecuteMethod
 from rclpy.validate_node_name import validate_node_name
 
 from .action import Action
+from .config import ComponentConfig
 from .decorators import action_info, component_action
 from .engine import EventEngine
 from .events import Event
@@ -32,33 +32,11 @@ from .topics import Topic
 
 log = logging.getLogger("aiosugar.component")
 
-RUN_TYPES = ("timed", "event", "server", "action_server")
-
-
-@dataclass
-class ComponentConfig:
-    """Settings of a component: ``loop_rate`` (Hz) of the ``timed`` run type's step, ``run_type``."""
-
-    loop_rate: float = 100.0
-    run_type: str = "timed"
-
-    def __post_init__(self) -> None:
-        if isinstance(self.loop_rate, bool) or not isinstance(self.loop_rate, int | float) \
-                or not 1e-4 <= self.loop_rate <= 1e9:
-            raise ValueError(f"loop_rate must be within 1e-4..1e9 Hz, not {self.loop_rate!r}")
-        run_type = str(self.run_type).lower()
-        if run_type not in RUN_TYPES:
-            raise ValueError(f"run_type must be one of {RUN_TYPES}, not {self.run_type!r}")
-        if run_type in ("server", "action_server"):
-            raise NotImplementedError(f"run_type '{run_type}' is not implemented yet")
-        self.run_type = run_type
-
-
 class BaseComponent:
     """A lifecycle node with inputs (subscribed on activation), outputs (``publishers_dict``),
     events routed to it, a ``timed`` step and the ``execute_method`` service.
 
-    - configure: ``custom_on_configure()``.
+    - configure: the configuration re-read from ``config_file`` (if given), ``custom_on_configure()``.
     - activate: output publishers, input subscriptions (latest message in ``inputs_msgs``), the
       events routed with ``add_event`` (an engine on the component's node), the ``timed`` step
       (``_execution_step``, ``def`` or ``async def``, every ``1/config.loop_rate`` s), a healthy
@@ -71,12 +49,16 @@ class BaseComponent:
     __aiosugar_component__ = True
 
     def __init__(self, component_name: str, inputs: Iterable[Topic] | None = None,
-                 outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None) -> None:
+                 outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None,
+                 config_file: str | None = None) -> None:
         validate_node_name(component_name)
         self.node_name = component_name
         self.inputs = _topics(inputs, "inputs")
         self.outputs = _topics(outputs, "outputs")
         self.config = config or ComponentConfig()
+        self.config_file = config_file
+        if config_file is not None:
+            self.config = type(self.config).from_file(config_file, component_name)
         self.node: Any = None
         self.publishers_dict: dict[str, Any] = {}
         self.inputs_msgs: dict[str, Any] = {}
@@ -127,6 +109,8 @@ class BaseComponent:
     # -- lifecycle hooks (called by the lifecycle node, on the loop) -------------------------
 
     async def on_configure(self, _previous: Any) -> bool | None:
+        if self.config_file is not None:  # re-read on every configure, as Sugarcoat does
+            self.config = type(self.config).from_file(self.config_file, self.node_name)
         return await _maybe_await(self.custom_on_configure())
 
     async def on_activate(self, _previous: Any) -> bool | None:
