@@ -8,6 +8,7 @@ transition callbacks, and subclasses extend them through ``custom_on_*`` (``def`
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import inspect
 import json
@@ -58,7 +59,7 @@ class BaseComponent:
         self.config = config or ComponentConfig()
         self.config_file = config_file
         if config_file is not None:
-            self.config = type(self.config).from_file(config_file, component_name)
+            self.config = self.config.updated_from_file(config_file, component_name)
         self.node: Any = None
         self.publishers_dict: dict[str, Any] = {}
         self.inputs_msgs: dict[str, Any] = {}
@@ -68,6 +69,8 @@ class BaseComponent:
         self._subscriptions: list[Subscription] = []
         self._timer: LoopTimer | None = None
         self._status: Any = None
+        self._transitions: set[asyncio.Task[bool]] = set()
+        self._lifecycle_lock = asyncio.Lock()
 
     # -- declaration and attachment ----------------------------------------------------------
 
@@ -84,6 +87,7 @@ class BaseComponent:
             raise RuntimeError(f"component '{self.node_name}' is already attached")
         self._routed = list(routed)
         self.node = bridge.create_lifecycle_node(self.node_name, namespace, hooks=self)
+        self._status = self.node.publisher(f"{self.node_name}/status", ComponentStatus, 1)
         self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
         return self.node
 
@@ -94,7 +98,7 @@ class BaseComponent:
         if self.lifecycle_state not in ("finalized", "unconfigured"):
             await self.node.shutdown()
         self.node.destroy()
-        self.node = None
+        self.node = self._status = None
 
     @property
     def engine(self) -> EventEngine | None:
@@ -110,10 +114,25 @@ class BaseComponent:
 
     async def on_configure(self, _previous: Any) -> bool | None:
         if self.config_file is not None:  # re-read on every configure, as Sugarcoat does
-            self.config = type(self.config).from_file(self.config_file, self.node_name)
+            self.config = self.config.updated_from_file(self.config_file, self.node_name)
         return await _maybe_await(self.custom_on_configure())
 
-    async def on_activate(self, _previous: Any) -> bool | None:
+    async def on_activate(self, previous: Any) -> bool | None:
+        """Bring everything up; a failure (raised or returned) takes it all down again."""
+        try:
+            result = await self._activate()
+        except BaseException:
+            await self._stop_running()
+            raise
+        if result is False:
+            await self._stop_running()
+        return result
+
+    async def on_error(self, _previous: Any) -> bool | None:
+        await self._stop_running()
+        return True
+
+    async def _activate(self) -> bool | None:
         node = self.node
         for topic in self.outputs:
             self.publishers_dict[topic.name] = node.publisher(topic.name, topic.ros_msg_type,
@@ -128,8 +147,6 @@ class BaseComponent:
             await self._engine.__aenter__()
         if self.config.run_type == "timed":
             self._timer = node.timer(1.0 / self.config.loop_rate, self._execution_step)
-        if self._status is None:
-            self._status = node.publisher(f"{self.node_name}/status", ComponentStatus, 1)
         self._status.publish(ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, msg="Running - Healthy"))
         return await _maybe_await(self.custom_on_activate())
 
@@ -157,6 +174,7 @@ class BaseComponent:
         for publisher in self.publishers_dict.values():
             self.node.rcl.destroy_publisher(publisher)
         self.publishers_dict.clear()
+        self.inputs_msgs.clear()
 
     def _on_input(self, name: str, msg: Any) -> None:
         self.inputs_msgs[name] = msg
@@ -186,6 +204,9 @@ class BaseComponent:
     @component_action
     async def start(self) -> bool:
         """Configure if needed, then activate; True when ACTIVE."""
+        return await self._transition(self._start())
+
+    async def _start(self) -> bool:
         if self.lifecycle_state == "active":
             return True
         if self.lifecycle_state == "unconfigured" and not await self.node.configure():
@@ -195,9 +216,25 @@ class BaseComponent:
     @component_action
     async def stop(self) -> bool:
         """Deactivate; True when no longer ACTIVE."""
-        if self.lifecycle_state != "active":
-            return True
-        return await self.node.deactivate()
+        return await self._transition(self._stop())
+
+    async def _stop(self) -> bool:
+        return self.lifecycle_state != "active" or await self.node.deactivate()
+
+    async def _locked(self, work: Any) -> bool:
+        async with self._lifecycle_lock:  # one start/stop/restart at a time, state read inside
+            return await work
+
+    async def _transition(self, work: Any) -> bool:
+        """Run lifecycle ``work`` in a task of its own: called from the component's own step or
+        engine, it must survive their cancellation by the deactivation it causes."""
+        if self.node is None:
+            work.close()
+            raise RuntimeError(f"component '{self.node_name}' is not attached")
+        task = asyncio.ensure_future(self._locked(work))
+        self._transitions.add(task)
+        task.add_done_callback(self._transitions.discard)
+        return await asyncio.shield(task)
 
     @component_action
     async def restart(self, wait_time: float | None = None) -> bool:
@@ -205,11 +242,14 @@ class BaseComponent:
         valid = wait_time is None or (isinstance(wait_time, int | float) and 0 <= wait_time < math.inf)
         if not valid:
             raise ValueError(f"wait_time must be a non-negative number of seconds, not {wait_time!r}")
-        if not await self.stop():
+        return await self._transition(self._restart(wait_time))
+
+    async def _restart(self, wait_time: float | None) -> bool:
+        if not await self._stop():
             return False
         if wait_time:
             await anyio.sleep(wait_time)
-        return await self.start()
+        return await self._start()
 
     # -- execute_method --------------------------------------------------------------------------
 

@@ -52,11 +52,16 @@ class ComponentConfig:
     @classmethod
     def from_file(cls: type[C], path: str | Path, component_name: str) -> C:
         """The configuration of ``component_name`` in ``path`` (common section, then its own)."""
+        return cls().updated_from_file(path, component_name)
+
+    def updated_from_file(self: C, path: str | Path, component_name: str) -> C:
+        """A copy of this configuration with the values ``path`` gives ``component_name``."""
         values = read_sections(path, component_name)
-        known = {field.name for field in attrs.fields(cls)}
+        known = {field.name for field in attrs.fields(type(self))}
         for key in sorted(set(values) - known):
-            log.warning("%s: unknown key '%s' for %s in %s; skipped", component_name, key, cls.__name__, path)
-        return cls(**{key: value for key, value in values.items() if key in known})
+            log.warning("%s: unknown key '%s' for %s in %s; skipped", component_name, key,
+                        type(self).__name__, path)
+        return attrs.evolve(self, **{key: value for key, value in values.items() if key in known})
 
     def to_dict(self) -> dict[str, Any]:
         return attrs.asdict(self)

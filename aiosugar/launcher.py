@@ -16,7 +16,7 @@ from rclpy.logging import LoggingSeverity
 
 from .action import Action
 from .component import BaseComponent
-from .engine import EventEngine
+from .engine import EngineStoppedError, EventEngine
 from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
@@ -44,6 +44,10 @@ class Launcher:
         self._log_levels: dict[str, str] = {}
         self._bridge: Bridge | None = None
         self._monitor: Monitor | None = None
+        #: callable event id → its events on the component side of bridges
+        self._bridged: dict[str, list[Event]] = {}
+        #: callable events whose only Monitor action is the bridge signal
+        self._signal_only: set[str] = set()
 
     def add_pkg(self, components: Sequence[BaseComponent], events_actions: dict[Event, Any] | None = None,
                 multiprocessing: bool = False, activate_all_components_on_start: bool = True,
@@ -64,10 +68,15 @@ class Launcher:
             if ros_log_level is not None:
                 self._log_levels[component.node_name] = ros_log_level.lower()
         self._components.extend(components)
-        if components_to_activate_on_start is not None:
-            self._to_activate.extend(components_to_activate_on_start)
-        elif activate_all_components_on_start:
-            self._to_activate.extend(components)
+        to_activate = list(components_to_activate_on_start if components_to_activate_on_start is not None
+                           else components if activate_all_components_on_start else [])
+        for component in to_activate:
+            if component not in components:
+                name = getattr(component, "node_name", component)
+                raise ValueError(f"add_pkg: '{name}' is to be activated but is not among this call's "
+                                 "components")
+            if component not in self._to_activate:
+                self._to_activate.append(component)
         for event, actions in (events_actions or {}).items():
             self.on(event, actions)
 
@@ -88,8 +97,13 @@ class Launcher:
             routed: dict[str, list[tuple[Event, list[Action]]]] = {
                 name: [(r.event, list(r.actions)) for r in routes]
                 for name, routes in plan.components.items()}
+            self._bridged = {}
             for link in plan.bridges:
-                routed[link.component].append((bridge_event(link), list(link.actions)))
+                component_event = bridge_event(link)
+                self._bridged.setdefault(link.event.id, []).append(component_event)
+                routed[link.component].append((component_event, list(link.actions)))
+            self._signal_only = {link.event.id for link in plan.bridges} - {
+                r.event.id for r in (*plan.monitor, *plan.launcher)}
             for component in self._components:
                 node = await component.attach(bridge, self.namespace, routed[component.node_name])
                 if component.node_name in self._log_levels:
@@ -103,8 +117,9 @@ class Launcher:
 
     async def _activate(self, components: Sequence[BaseComponent]) -> None:
         try:
-            async with asyncio.timeout(self.activation_timeout):
-                started = await asyncio.gather(*(component.start() for component in components))
+            async with asyncio.timeout(self.activation_timeout), asyncio.TaskGroup() as group:
+                starts = [group.create_task(component.start()) for component in components]
+            started = [start.result() for start in starts]
         except TimeoutError:
             waiting = [c.node_name for c in components if c.lifecycle_state != "active"]
             raise TimeoutError(f"components not ACTIVE within {self.activation_timeout} s: "
@@ -114,31 +129,46 @@ class Launcher:
             raise RuntimeError(f"components failed to activate: {', '.join(failed)}")
 
     async def __aexit__(self, *exc_info: Any) -> None:
-        results = await asyncio.gather(*(component.detach() for component in self._components),
-                                       return_exceptions=True)
-        for component, result in zip(self._components, results, strict=True):
-            if isinstance(result, BaseException):
-                log.error("component '%s' did not shut down cleanly: %r", component.node_name, result)
-        if self._monitor is not None:
-            monitor, self._monitor = self._monitor, None
-            await monitor.__aexit__(None, None, None)
-        if self._bridge is not None:
-            bridge, self._bridge = self._bridge, None
-            await bridge.aclose()
+        """Stop the Monitor first (no action may start a component being shut down), then the
+        components, and close the bridge whatever failed before."""
+        try:
+            if self._monitor is not None:
+                monitor, self._monitor = self._monitor, None
+                await monitor.__aexit__(None, None, None)
+        finally:
+            results = await asyncio.gather(*(component.detach() for component in self._components),
+                                           return_exceptions=True)
+            for component, result in zip(self._components, results, strict=True):
+                if isinstance(result, BaseException):
+                    log.error("component '%s' did not shut down cleanly: %r", component.node_name, result)
+            if self._bridge is not None:
+                bridge, self._bridge = self._bridge, None
+                await bridge.aclose()
 
-    def _engines(self) -> list[EventEngine]:
-        engines = [self._monitor.engine] if self._monitor is not None else []
-        return engines + [c.engine for c in self._components if c.engine is not None]
+    def _watchers(self, event: Event) -> list[tuple[EventEngine, Event]]:
+        """Each running engine that runs actions of ``event``, with the event it knows it by (a
+        callable event's component side is its bridge event; the Monitor's bridge signal alone
+        is not a run of the event's actions)."""
+        candidates: list[tuple[EventEngine, Event]] = []
+        if self._monitor is not None and event.id not in self._signal_only:
+            candidates.append((self._monitor.engine, event))
+        for component in self._components:
+            if component.engine is not None:
+                candidates += [(component.engine, e) for e in (event, *self._bridged.get(event.id, ()))]
+        return [(engine, e) for engine, e in candidates if engine.watches(e)]
 
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event`` wherever it is watched (the first owner to finish one)."""
-        engines = [engine for engine in self._engines() if engine.watches(event)]
-        if not engines:
+        """The next run of ``event``'s actions, from the first owner that completes one."""
+        watchers = self._watchers(event)
+        if not watchers:
             raise ValueError(f"event '{event.name}' is not watched by any running owner")
-        waits = [asyncio.ensure_future(engine.wait_for(event, timeout)) for engine in engines]
+        waits = {asyncio.ensure_future(engine.wait_for(e, timeout)) for engine, e in watchers}
         try:
-            done, _ = await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
-            return done.pop().result()
+            while True:
+                done, waits = await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+                for wait in done:
+                    if not isinstance(wait.exception(), EngineStoppedError) or not waits:
+                        return wait.result()  # an owner that stopped: wait for the others
         finally:
             for wait in waits:
                 wait.cancel()

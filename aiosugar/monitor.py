@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import itertools
 from typing import Any
 
@@ -12,13 +13,16 @@ from .action import Action
 from .engine import EventEngine
 from .events import Event
 from .ros.abc import RosBridge
-from .routing import BridgeRoute, RoutingPlan
+from .routing import MONITOR_NODE, BridgeRoute, RoutingPlan
 from .topics import Topic
 
-#: Bridge topics: reliable and transient-local, so a component that subscribes late still gets
-#: the last triggers (up to the depth); each message carries the trigger's sequence number.
-BRIDGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Bridge topics: reliable and volatile. A trigger waits (up to ``BRIDGE_MATCH_TIMEOUT_S``) for the
+#: component to subscribe, so none is lost before it does; transient-local would instead replay old
+#: triggers each time the component is activated again. Each message carries a sequence number.
+BRIDGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+BRIDGE_MATCH_TIMEOUT_S = 30.0
+_MATCH_POLL_S = 0.01
 
 
 def bridge_event(route: BridgeRoute) -> Event:
@@ -34,7 +38,7 @@ class Monitor:
     bridge topic that signals a callable event's trigger to its component."""
 
     def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "") -> None:
-        self.node = bridge.create_node("monitor", namespace)
+        self.node = bridge.create_node(MONITOR_NODE, namespace)
         self.engine = EventEngine(self.node)
         for route in (*plan.monitor, *plan.launcher):
             self.engine.add(route.event, list(route.actions))
@@ -46,6 +50,13 @@ class Monitor:
         sequence = itertools.count(1)
 
         async def signal() -> int:
+            try:
+                async with asyncio.timeout(BRIDGE_MATCH_TIMEOUT_S):
+                    while publisher.get_subscription_count() == 0:  # no graph event in Jazzy
+                        await asyncio.sleep(_MATCH_POLL_S)
+            except TimeoutError:
+                raise TimeoutError(f"component '{route.component}' did not subscribe to {route.topic} "
+                                   f"within {BRIDGE_MATCH_TIMEOUT_S} s; trigger not delivered") from None
             number = next(sequence)
             publisher.publish(UInt64(data=number))
             return number
@@ -57,5 +68,7 @@ class Monitor:
         return self
 
     async def __aexit__(self, *exc_info: Any) -> None:
-        await self.engine.__aexit__(*exc_info)
-        self.node.destroy()
+        try:
+            await self.engine.__aexit__(*exc_info)
+        finally:
+            self.node.destroy()

@@ -26,6 +26,10 @@ from .action import Action
 from .actions import LifecycleAction, SystemAction
 from .events import Event, component_owner
 
+#: built-in component actions that change the lifecycle (routed like ``actions.start`` & co.)
+LIFECYCLE_METHODS = frozenset({"start", "stop", "restart"})
+MONITOR_NODE = "monitor"
+
 
 @dataclass(frozen=True)
 class Route:
@@ -109,7 +113,9 @@ def _owner(event: Event, action: Any, names: dict[str, None]) -> tuple[str, str]
     component = component_of(action)
     if component is not None:
         _check_known(component, names, event, action)
-        return ("component", component)
+        # a component's own start/stop/restart are lifecycle actions: the Launcher runs them
+        lifecycle = getattr(action.method, "__name__", "") in LIFECYCLE_METHODS
+        return ("launcher", "") if lifecycle else ("component", component)
     return ("launcher", "")
 
 
@@ -134,6 +140,8 @@ def _component_names(components: Iterable[Any]) -> dict[str, None]:
             raise TypeError(f"routing: expected components, not {component!r}")
         if component.node_name in names:
             raise ValueError(f"two components are named '{component.node_name}'")
+        if component.node_name == MONITOR_NODE:
+            raise ValueError(f"a component cannot be named '{MONITOR_NODE}': the Monitor's node is")
         names[component.node_name] = None
     return names
 

@@ -146,3 +146,77 @@ async def test_refused_before_anything_starts(worker: Worker) -> None:
         Launcher().add_pkg([worker], multiprocessing=True)
     with pytest.raises(ValueError, match="ros_log_level"):
         Launcher().add_pkg([worker], ros_log_level="loud")
+
+
+class SelfStopping(BaseComponent):
+    """Its timed step stops the component it runs in."""
+
+    def __init__(self) -> None:
+        super().__init__("self_stopping", inputs=[LEVEL], config=None)
+        self.result: bool | None = None
+
+    async def _execution_step(self) -> None:
+        self.result = await self.stop()
+
+
+async def test_a_component_can_stop_itself_from_its_own_step(ros) -> None:
+    component = SelfStopping()
+    await component.attach(ros)
+    assert await component.start()
+    async with asyncio.timeout(10):
+        while component.lifecycle_state != "inactive":
+            await asyncio.sleep(0.01)
+    assert component._timer is None and component._subscriptions == []
+    assert await component.start()  # and it comes back
+    await component.detach()
+
+
+class Refusing(Worker):
+    def __init__(self) -> None:
+        super().__init__("refusing")
+        self.outputs = [ALARM]
+        self.refuse = True
+
+    def custom_on_activate(self) -> bool:
+        return not self.refuse
+
+
+async def test_a_failed_activation_is_rolled_back_and_components_can_be_attached_again(ros) -> None:
+    component = Refusing()
+    await component.attach(ros)
+    assert not await component.start()
+    assert component.publishers_dict == {} and component.lifecycle_state == "inactive"
+    component.refuse = False
+    assert await component.start()
+    assert len(component.publishers_dict) == 1
+    await component.detach()
+    await component.attach(ros)  # a fresh node: status publisher and services again
+    assert await component.start()
+    await component.detach()
+
+
+async def test_bridge_delivers_to_a_late_component_once_and_not_again_after_a_restart() -> None:
+    recipe = Recipe()
+    late = Worker("late")
+    ready = Event(recipe.is_ready, check_rate=100, handle_once=True, name="ready")
+    launcher = Launcher()
+    launcher.add_pkg([late], events_actions={ready: Action(late.on_value, args=(1.0,))},
+                     activate_all_components_on_start=False)
+    async with launcher:
+        recipe.ready = True  # fires while the component is not even configured
+        assert await late.start()
+        run = await launcher.wait_for(ready, 20)  # the component's run, not the Monitor's signal
+        assert run.results == [2.0] and late.values == [1.0]
+        assert await late.restart()
+        await asyncio.sleep(0.2)  # a replay would arrive within this window
+        assert late.values == [1.0]
+
+
+async def test_activation_list_and_reserved_names_are_checked(worker: Worker) -> None:
+    with pytest.raises(ValueError, match="is to be activated but is not among"):
+        Launcher().add_pkg([worker], components_to_activate_on_start=[Worker("elsewhere")])
+    monitor_named = Worker("monitor")
+    launcher = Launcher()
+    launcher.add_pkg([monitor_named])
+    with pytest.raises(ValueError, match="cannot be named 'monitor'"):
+        launcher.routing()

@@ -54,6 +54,13 @@ def test_callable_condition_branches(worker: Worker) -> None:
     assert [r.actions for r in plan.launcher] == [(recipe, lifecycle)]
 
 
+def test_a_component_s_own_lifecycle_methods_go_to_the_launcher(worker: Worker) -> None:
+    event = Event(STATUS)
+    plan = route({event: [Action(worker.stop), Action(worker.restart), Action(worker.test_action)]}, [worker])
+    assert [a.name for r in plan.launcher for a in r.actions] == ["BaseComponent.stop", "BaseComponent.restart"]
+    assert [a.name for r in plan.components["component_a"] for a in r.actions] == ["Worker.test_action"]
+
+
 def test_an_event_with_three_owners_goes_to_each(worker: Worker) -> None:
     other = Worker("component_b")
     event = Event(STATUS)
