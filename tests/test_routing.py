@@ -56,8 +56,10 @@ def test_callable_condition_branches(worker: Worker) -> None:
 
 def test_a_component_s_own_lifecycle_methods_go_to_the_launcher(worker: Worker) -> None:
     event = Event(STATUS)
-    plan = route({event: [Action(worker.stop), Action(worker.restart), Action(worker.test_action)]}, [worker])
-    assert [a.name for r in plan.launcher for a in r.actions] == ["BaseComponent.stop", "BaseComponent.restart"]
+    own = [Action(worker.stop), Action(worker.restart), Action(worker.test_action)]
+    plan = route({event: own}, [worker])
+    launched = [a.name for r in plan.launcher for a in r.actions]
+    assert launched == ["BaseComponent.stop", "BaseComponent.restart"]
     assert [a.name for r in plan.components["component_a"] for a in r.actions] == ["Worker.test_action"]
 
 
