@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections import deque
 from collections.abc import AsyncIterator
 from typing import Any
 
@@ -12,6 +11,7 @@ from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 
+from ..._mailbox import Mailbox
 from ..abc import GoalHandle as GoalHandleABC
 from ..errors import CallTimeoutError, GoalFailedError, GoalRejectedError
 from .futures import adopt
@@ -24,7 +24,8 @@ _FEEDBACK_BUFFER = 100
 
 
 class GoalHandle(GoalHandleABC):
-    """An accepted goal. Feedback is buffered (newest ``_FEEDBACK_BUFFER``) until read."""
+    """An accepted goal. Feedback is buffered (newest ``_FEEDBACK_BUFFER``, drops logged) until
+    read; ``feedback()`` is one stream, ended when the goal ends."""
 
     def __init__(self, action: str, inbox: Inbox) -> None:
         self.action = action
@@ -32,18 +33,13 @@ class GoalHandle(GoalHandleABC):
         self._inbox = inbox
         self._rcl: ClientGoalHandle | None = None
         self._result: asyncio.Future[Any] | None = None
-        self._feedback: deque[Any] = deque(maxlen=_FEEDBACK_BUFFER)
-        self._feedback_ready = asyncio.Event()
-        self._ended = False
+        self._feedback: Mailbox[Any] = Mailbox(
+            _FEEDBACK_BUFFER, log, f"goal on '{action}': feedback buffer full (%d), %d oldest dropped")
         self._cancelling: asyncio.Task[None] | None = None
 
     def on_feedback(self, feedback_msg: Any) -> None:
         """Executor-thread feedback callback."""
-        self._inbox.post(self._push_feedback, feedback_msg.feedback)
-
-    def _push_feedback(self, feedback: Any) -> None:
-        self._feedback.append(feedback)
-        self._feedback_ready.set()
+        self._inbox.post(self._feedback.push, feedback_msg.feedback)
 
     def accepted(self, rcl_handle: ClientGoalHandle) -> None:
         self._rcl = rcl_handle
@@ -52,8 +48,7 @@ class GoalHandle(GoalHandleABC):
         self._result.add_done_callback(self._end)
 
     def _end(self, _: asyncio.Future[Any]) -> None:
-        self._ended = True
-        self._feedback_ready.set()
+        self._feedback.close()
 
     async def result(self) -> Any:
         assert self._result is not None
@@ -77,14 +72,8 @@ class GoalHandle(GoalHandleABC):
         except Exception:
             log.exception("cancelling the abandoned goal on '%s' failed", self.action)
 
-    async def feedback(self) -> AsyncIterator[Any]:
-        while True:
-            while self._feedback:
-                yield self._feedback.popleft()
-            if self._ended:
-                return
-            self._feedback_ready.clear()
-            await self._feedback_ready.wait()
+    def feedback(self) -> AsyncIterator[Any]:
+        return self._feedback
 
     async def cancel(self, *, timeout: float | None = 5.0) -> bool:
         try:
