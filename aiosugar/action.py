@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import functools
 import inspect
-import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from ._numbers import is_positive_finite
 from .conditions import MsgPath, resolve_path
 from .topics import Topic
 
@@ -34,8 +34,7 @@ class Action:
         self.args: tuple[Any, ...] = tuple(args) if isinstance(args, list | tuple) else (args,)
         self.kwargs: dict[str, Any] = dict(kwargs or {})
         self.name = name or _qualified_name(method)
-        if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, int | float)
-                                    or not timeout > 0 or math.isinf(timeout)):
+        if timeout is not None and not is_positive_finite(timeout):
             raise ValueError(f"action '{self.name}': timeout must be a positive number of seconds, "
                              f"not {timeout!r}")
         self.timeout = timeout

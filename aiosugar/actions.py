@@ -15,6 +15,7 @@ import math
 from collections.abc import Awaitable, Callable
 from typing import Any
 
+from ._numbers import is_positive_finite
 from .action import Action
 from .ros.abc import RosNode
 from .ros.timers import ticks
@@ -56,8 +57,7 @@ def publish_message(topic: Topic, msg: Any, publish_rate: float | None = None,
     if publish_period is not None and publish_rate is None:
         raise ValueError("publish_message: publish_period needs a publish_rate")
     for label, value in (("publish_rate", publish_rate), ("publish_period", publish_period)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
-                                  or not value > 0 or math.isinf(value)):
+        if value is not None and not is_positive_finite(value):
             raise ValueError(f"publish_message: {label} must be a positive number, not {value!r}")
 
     def prepare(node: RosNode) -> Callable[[], Awaitable[int]]:

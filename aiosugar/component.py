@@ -13,7 +13,6 @@ import functools
 import inspect
 import json
 import logging
-import math
 from collections.abc import Iterable
 from typing import Any
 
@@ -22,6 +21,7 @@ from aiosugar_interfaces.msg import ComponentStatus
 from aiosugar_interfaces.srv import ExecuteMethod
 from rclpy.validate_node_name import validate_node_name
 
+from ._numbers import is_positive_finite
 from .action import Action
 from .config import ComponentConfig
 from .decorators import action_info, component_action
@@ -239,8 +239,7 @@ class BaseComponent:
     @component_action
     async def restart(self, wait_time: float | None = None) -> bool:
         """Stop, wait ``wait_time`` seconds, start."""
-        valid = wait_time is None or (isinstance(wait_time, int | float) and 0 <= wait_time < math.inf)
-        if not valid:
+        if wait_time is not None and not is_positive_finite(wait_time, zero=True):
             raise ValueError(f"wait_time must be a non-negative number of seconds, not {wait_time!r}")
         return await self._transition(self._restart(wait_time))
 

@@ -7,11 +7,11 @@ lives in the engine of each owner that watches it.
 from __future__ import annotations
 
 import inspect
-import math
 import uuid
 from collections.abc import Callable
 from typing import Any, Literal
 
+from ._numbers import is_positive_finite
 from .conditions import Condition, Leaf, condition_from_dict, dump_versioned, load_versioned
 from .topics import Topic
 
@@ -60,15 +60,13 @@ class Event:
                             f"not {trigger!r}")
         if busy not in BUSY_POLICIES:
             raise ValueError(f"event '{self.name}': busy must be one of {BUSY_POLICIES}, not {busy!r}")
-        if isinstance(keep_event_delay, bool) or not isinstance(keep_event_delay, int | float) \
-                or not keep_event_delay >= 0 or math.isinf(keep_event_delay):
+        if not is_positive_finite(keep_event_delay, zero=True):
             raise ValueError(f"event '{self.name}': keep_event_delay must be >= 0 seconds, "
                              f"not {keep_event_delay!r}")
         if check_rate is not None:
             if self.callable is None:
                 raise ValueError(f"event '{self.name}': check_rate applies to callable events only")
-            if isinstance(check_rate, bool) or not isinstance(check_rate, int | float) or not check_rate > 0 \
-                    or math.isinf(check_rate):
+            if not is_positive_finite(check_rate):
                 raise ValueError(f"event '{self.name}': check_rate must be a positive rate in Hz, "
                                  f"not {check_rate!r}")
         self.on_change = bool(on_change)

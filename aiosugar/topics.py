@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ._numbers import is_positive_finite
 from .ros.types import resolve_type, type_name
 
 if TYPE_CHECKING:
@@ -45,8 +45,7 @@ class Topic:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip("/~"):
             raise ValueError(f"a topic name must be a non-empty string, not {self.name!r}")
-        if isinstance(self.data_timeout, bool) or not isinstance(self.data_timeout, int | float) \
-                or not self.data_timeout > 0 or math.isinf(self.data_timeout):
+        if not is_positive_finite(self.data_timeout):
             raise ValueError(f"topic '{self.name}': data_timeout must be a positive number of seconds, "
                              f"not {self.data_timeout!r}")
         object.__setattr__(self, "ros_msg_type", resolve_type(self.msg_type, "msg"))

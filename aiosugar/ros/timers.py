@@ -5,9 +5,9 @@ from __future__ import annotations
 import asyncio
 import inspect
 import logging
-import math
 from collections.abc import AsyncIterator, Awaitable, Callable
 
+from .._numbers import is_positive_finite
 from .abc import Timer
 
 log = logging.getLogger("aiosugar.ros")
@@ -42,7 +42,7 @@ class LoopTimer(Timer):
 
     def __init__(self, period: float, callback: Callable[[], Awaitable[None] | None],
                  name: str = "timer") -> None:
-        if not period > 0 or math.isinf(period):
+        if not is_positive_finite(period):
             raise ValueError(f"timer period must be a positive number of seconds, not {period!r}")
         self.period = period
         self._callback = callback
