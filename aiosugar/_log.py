@@ -27,3 +27,15 @@ class RateLimitedLog:
         if skipped:
             msg = f"{msg} ({skipped} similar message(s) in the last {self._period:g} s not shown)"
         self._logger.log(level, msg, *args, exc_info=exc_info)
+
+
+#: ``ros_log_level`` names → Python logging levels (rclpy's ``LoggingSeverity`` has the same names)
+LOG_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING, "error": logging.ERROR,
+              "fatal": logging.CRITICAL}
+
+
+def set_node_log_level(node: Any, level: str) -> None:
+    """Set a bridge node's rclpy logger to ``level`` (a ``LOG_LEVELS`` name)."""
+    from rclpy.logging import LoggingSeverity
+
+    node.rcl.get_logger().set_level(LoggingSeverity[level.upper()])

@@ -48,6 +48,23 @@ class BaseComponent:
     """
 
     __aiosugar_component__ = True
+    _init_args: tuple[tuple[Any, ...], dict[str, Any]]
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> BaseComponent:
+        instance = super().__new__(cls)
+        instance._init_args = (args, kwargs)  # how to construct it again in a child process
+        return instance
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """A component travels to its process as its class, its constructor arguments, its
+        current config and the events added to it: the child constructs it again (so its
+        ``__init__`` runs there), and bound methods in the same pickle resolve to that instance."""
+        args, kwargs = self._init_args
+        return (_construct, (type(self), args, kwargs), {"config": self.config, "events": self._events})
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.config = state["config"]
+        self._events = state["events"]
 
     def __init__(self, component_name: str, inputs: Iterable[Topic] | None = None,
                  outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None,
@@ -95,6 +112,9 @@ class BaseComponent:
         """Shut the component down (if it still runs) and destroy its node."""
         if self.node is None:
             return
+        for transition in list(self._transitions):  # a hung configure must not hold the shutdown
+            transition.cancel()
+        await asyncio.gather(*self._transitions, return_exceptions=True)
         if self.lifecycle_state not in ("finalized", "unconfigured"):
             await self.node.shutdown()
         self.node.destroy()
@@ -285,9 +305,8 @@ class BaseComponent:
 def _fill_response(response: ExecuteMethod.Response, name: str, result: Any) -> None:
     if isinstance(result, bool):
         response.success = result
-        if result:
-            response.response_json = "true"
-        else:
+        response.response_json = json.dumps(result)  # "false" too: the caller can tell it from an error
+        if not result:
             response.error_msg = f"'{name}' returned False"
         return
     response.success = True
@@ -297,6 +316,10 @@ def _fill_response(response: ExecuteMethod.Response, name: str, result: Any) -> 
         response.response_json = json.dumps(result)
     except (TypeError, ValueError) as exc:
         response.error_msg = f"result of '{name}' is not JSON serializable: {exc}"
+
+
+def _construct(cls: type[BaseComponent], args: tuple[Any, ...], kwargs: dict[str, Any]) -> BaseComponent:
+    return cls(*args, **kwargs)
 
 
 async def _maybe_await(value: Any) -> Any:

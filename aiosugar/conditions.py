@@ -281,6 +281,9 @@ class MsgPath:
     def to_dict(self) -> dict[str, Any]:
         return {"topic": self._topic.to_dict(), "path": list(self._path)}
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (MsgPath.from_dict, (self.to_dict(),))
+
     @staticmethod
     def from_dict(data: dict[str, Any]) -> MsgPath:
         topic = Topic.from_dict(data["topic"])

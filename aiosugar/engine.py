@@ -186,7 +186,8 @@ class EventEngine:
 
     async def __aexit__(self, *exc_info: Any) -> None:
         host, self._host = self._host, None
-        assert host is not None
+        if host is None:  # never started (or already stopped): nothing to stop
+            return
         self._tg = None
         for subscription in self._subscriptions.values():
             subscription.close()
@@ -385,6 +386,7 @@ class EventEngine:
         from aiosugar_interfaces.msg import ActionTrace
 
         msg = ActionTrace(event=trigger.event.name if trigger else "",
+                          event_id=trigger.event.id if trigger else "",
                           trigger_id=trigger.id if trigger else "", action=outcome.action,
                           owner=self.owner, success=outcome.ok, start=_wall_stamp(outcome.started),
                           end=_wall_stamp(outcome.ended))

@@ -1,49 +1,65 @@
 """The Launcher: declares the system (components, events, actions), routes it, brings it up.
 
-This slice runs every component in the launcher's process (``multiprocessing=False``); the
-child-process mode comes next.
+Components run in the launcher's process (``multiprocessing=False``) or one per child process
+(``multiprocessing=True``: ``python -m aiosugar.process``, see ``aiosugar.supervisor``). Either
+way the recipe talks to them the same way: lifecycle actions, ``execute`` (through the
+component's ``execute_method`` service for a child) and ``wait_for`` (through its action traces).
 """
 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import logging
 import signal
-from collections.abc import Iterable, Sequence
+from collections.abc import Awaitable, Iterable, Sequence
 from typing import Any
 
-from rclpy.logging import LoggingSeverity
+from aiosugar_interfaces.srv import ExecuteMethod
 
+from . import execute_method, spec
+from ._log import LOG_LEVELS, set_node_log_level
 from .action import Action
 from .component import BaseComponent
-from .engine import EngineStoppedError, EventEngine
+from .engine import EngineStoppedError
 from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
 from .ros import Bridge
-from .routing import RoutingPlan, route
+from .routing import Route, RoutingPlan, component_of, lifecycle_target, route
+from .supervisor import ComponentProcess, ProcessExitedError
+from .topics import resolve_name
+from .traces import RemoteRuns
 
 log = logging.getLogger("aiosugar.launcher")
 
-_SEVERITIES = {"debug": LoggingSeverity.DEBUG, "info": LoggingSeverity.INFO, "warn": LoggingSeverity.WARN,
-               "error": LoggingSeverity.ERROR, "fatal": LoggingSeverity.FATAL}
+#: seconds a component process gets to shut down before it is signalled
+PROCESS_GRACE_S = 10.0
 
 
 class Launcher:
-    """``async with launcher:`` starts the bridge and the Monitor, attaches the components,
-    configures and activates those to activate (concurrently, within ``activation_timeout``
-    seconds), and on exit shuts every component down. ``bringup()`` does the same, blocking until
-    SIGINT/SIGTERM (uvloop when installed)."""
+    """``async with launcher:`` starts the bridge and the Monitor, starts the components (attached
+    here, or each in a process of its own), configures and activates those to activate
+    (concurrently, within ``activation_timeout`` seconds, default 60), and on exit shuts every
+    component down and reaps every process. ``bringup()`` does the same, blocking until
+    SIGINT/SIGTERM (uvloop when installed). ``config_file`` configures every component that has
+    none of its own (its section, over the common ``/**`` one)."""
 
-    def __init__(self, namespace: str = "", activation_timeout: float = 60.0) -> None:
+    def __init__(self, namespace: str = "", config_file: str | None = None,
+                 activation_timeout: float | None = None) -> None:
         self.namespace = namespace
-        self.activation_timeout = activation_timeout
+        self.config_file = config_file
+        self.activation_timeout = 60.0 if activation_timeout is None else activation_timeout
         self._components: list[BaseComponent] = []
         self._to_activate: list[BaseComponent] = []
+        self._in_child: set[str] = set()
         self._events_actions: dict[Event, list[Action]] = {}
         self._log_levels: dict[str, str] = {}
         self._bridge: Bridge | None = None
         self._monitor: Monitor | None = None
+        self._processes: dict[str, ComponentProcess] = {}
+        self._remote_runs: dict[str, RemoteRuns] = {}
+        self._execute_clients: dict[str, Any] = {}
         #: callable event id → its events on the component side of bridges
         self._bridged: dict[str, list[Event]] = {}
         #: callable events whose only Monitor action is the bridge signal
@@ -53,11 +69,10 @@ class Launcher:
                 multiprocessing: bool = False, activate_all_components_on_start: bool = True,
                 components_to_activate_on_start: Sequence[BaseComponent] | None = None,
                 ros_log_level: str | None = None) -> None:
-        """Add components (and events with their actions); refused at once if it cannot work."""
-        if multiprocessing:
-            raise NotImplementedError("multiprocessing=True (a process per component) is not implemented yet")
-        if ros_log_level is not None and ros_log_level.lower() not in _SEVERITIES:
-            raise ValueError(f"ros_log_level must be one of {', '.join(_SEVERITIES)}, not {ros_log_level!r}")
+        """Add components (and events with their actions); refused at once if it cannot work.
+        With ``multiprocessing=True`` each of these components runs in a process of its own."""
+        if ros_log_level is not None and ros_log_level.lower() not in LOG_LEVELS:
+            raise ValueError(f"ros_log_level must be one of {', '.join(LOG_LEVELS)}, not {ros_log_level!r}")
         known = {component.node_name for component in self._components}
         for component in components:
             if not isinstance(component, BaseComponent):
@@ -65,9 +80,6 @@ class Launcher:
             if component.node_name in known:
                 raise ValueError(f"add_pkg: two components are named '{component.node_name}'")
             known.add(component.node_name)
-            if ros_log_level is not None:
-                self._log_levels[component.node_name] = ros_log_level.lower()
-        self._components.extend(components)
         to_activate = list(components_to_activate_on_start if components_to_activate_on_start is not None
                            else components if activate_all_components_on_start else [])
         for component in to_activate:
@@ -75,8 +87,16 @@ class Launcher:
                 name = getattr(component, "node_name", component)
                 raise ValueError(f"add_pkg: '{name}' is to be activated but is not among this call's "
                                  "components")
-            if component not in self._to_activate:
-                self._to_activate.append(component)
+        for component in components:
+            if ros_log_level is not None:
+                self._log_levels[component.node_name] = ros_log_level.lower()
+            if multiprocessing:
+                self._in_child.add(component.node_name)
+            if self.config_file is not None and component.config_file is None:
+                component.config_file = self.config_file
+                component.config = component.config.updated_from_file(self.config_file, component.node_name)
+        self._components.extend(components)
+        self._to_activate += [component for component in to_activate if component not in self._to_activate]
         for event, actions in (events_actions or {}).items():
             self.on(event, actions)
 
@@ -89,39 +109,99 @@ class Launcher:
         """Who watches which event and runs which action (raises for what cannot be routed)."""
         return route(self._events_actions, self._components)
 
+    @property
+    def monitor(self) -> Monitor | None:
+        """The Monitor while the launcher runs (its ``node`` is the recipe's node in the main process)."""
+        return self._monitor
+
     async def __aenter__(self) -> Launcher:
+        if spec.importing_main():
+            raise RuntimeError("a component process is importing the recipe to find its classes, and the "
+                               "recipe starts a launcher at import: put that under "
+                               "'if __name__ == \"__main__\":'")
         plan = self.routing()  # every routing error before anything starts
+        routed = self._component_routes(plan)
+        specs = {component.node_name: spec.encode(spec.ProcessSpec(
+                     component, routed[component.node_name], self.namespace,
+                     self._log_levels.get(component.node_name)))
+                 for component in self._components if component.node_name in self._in_child}
+        self._processes = {name: ComponentProcess(name, encoded) for name, encoded in specs.items()}
         bridge = self._bridge = Bridge()
         await bridge.start()
         try:
-            routed: dict[str, list[tuple[Event, list[Action]]]] = {
-                name: [(r.event, list(r.actions)) for r in routes]
-                for name, routes in plan.components.items()}
-            self._bridged = {}
-            for link in plan.bridges:
-                component_event = bridge_event(link)
-                self._bridged.setdefault(link.event.id, []).append(component_event)
-                routed[link.component].append((component_event, list(link.actions)))
-            self._signal_only = {link.event.id for link in plan.bridges} - {
-                r.event.id for r in (*plan.monitor, *plan.launcher)}
-            for component in self._components:
-                node = await component.attach(bridge, self.namespace, routed[component.node_name])
-                if component.node_name in self._log_levels:
-                    node.rcl.get_logger().set_level(_SEVERITIES[self._log_levels[component.node_name]])
-            self._monitor = await Monitor(bridge, plan, self.namespace).__aenter__()
+            self._monitor = Monitor(bridge, self._bound(plan), self.namespace)
+            self._watch_remote_runs(routed)
+            try:
+                async with asyncio.timeout(self.activation_timeout), asyncio.TaskGroup() as group:
+                    for process in self._processes.values():
+                        group.create_task(process.spawn())
+                    for component in self._components:
+                        if component.node_name not in self._in_child:
+                            group.create_task(self._attach(component, routed[component.node_name]))
+            except TimeoutError:
+                late = [name for name, p in self._processes.items() if p.lifecycle_state == "spawning"]
+                raise TimeoutError(f"component processes not started within {self.activation_timeout} s: "
+                                   f"{', '.join(late)}") from None
+            await self._monitor.__aenter__()
             await self._activate(self._to_activate)
         except BaseException:
             await self.__aexit__(None, None, None)
             raise
         return self
 
+    def _component_routes(self, plan: RoutingPlan) -> dict[str, list[tuple[Event, list[Action]]]]:
+        """Per component, the events it watches: its topic events and its side of each bridge."""
+        routed = {name: [(r.event, list(r.actions)) for r in routes]
+                  for name, routes in plan.components.items()}
+        self._bridged = {}
+        for link in plan.bridges:
+            component_event = bridge_event(link)
+            self._bridged.setdefault(link.event.id, []).append(component_event)
+            routed[link.component].append((component_event, list(link.actions)))
+        self._signal_only = {link.event.id for link in plan.bridges} - {
+            r.event.id for r in (*plan.monitor, *plan.launcher)}
+        return routed
+
+    def _bound(self, plan: RoutingPlan) -> RoutingPlan:
+        """The plan with each lifecycle action of a component process bound to that process."""
+        routes = [Route(r.event, tuple(map(self._lifecycle_bound, r.actions))) for r in plan.launcher]
+        return dataclasses.replace(plan, launcher=routes)
+
+    def _lifecycle_bound(self, action: Action) -> Action:
+        target = lifecycle_target(action)
+        if target is None or target[0] not in self._processes:
+            return action
+        name, transition = target
+        return Action(getattr(self._processes[name], transition), args=action.args, kwargs=action.kwargs,
+                      timeout=action.timeout, name=action.name)
+
+    def _watch_remote_runs(self, routed: dict[str, list[tuple[Event, list[Action]]]]) -> None:
+        assert self._monitor is not None
+        for name in self._processes:
+            if routed[name]:
+                topic = resolve_name("~/action_trace", self.namespace or "/", name)
+                events = {event.id: (event, len(actions)) for event, actions in routed[name]}
+                self._remote_runs[name] = RemoteRuns(self._monitor.node, topic, events)
+
+    async def _attach(self, component: BaseComponent, routed: list[tuple[Event, list[Action]]]) -> None:
+        assert self._bridge is not None
+        node = await component.attach(self._bridge, self.namespace, routed)
+        if component.node_name in self._log_levels:
+            set_node_log_level(node, self._log_levels[component.node_name])
+
+    def _host(self, component: BaseComponent) -> Any:
+        """What runs ``component``'s lifecycle: its process, or the component itself."""
+        return self._processes.get(component.node_name, component)
+
     async def _activate(self, components: Sequence[BaseComponent]) -> None:
+        hosts = [self._host(component) for component in components]
         try:
             async with asyncio.timeout(self.activation_timeout), asyncio.TaskGroup() as group:
-                starts = [group.create_task(component.start()) for component in components]
+                starts = [group.create_task(host.start()) for host in hosts]
             started = [start.result() for start in starts]
         except TimeoutError:
-            waiting = [c.node_name for c in components if c.lifecycle_state != "active"]
+            waiting = [component.node_name for component, host in zip(components, hosts, strict=True)
+                       if host.lifecycle_state != "active"]
             raise TimeoutError(f"components not ACTIVE within {self.activation_timeout} s: "
                                f"{', '.join(waiting)}") from None
         failed = [c.node_name for c, ok in zip(components, started, strict=True) if not ok]
@@ -130,39 +210,51 @@ class Launcher:
 
     async def __aexit__(self, *exc_info: Any) -> None:
         """Stop the Monitor first (no action may start a component being shut down), then the
-        components, and close the bridge whatever failed before."""
+        components and their processes, and close the bridge whatever failed before."""
         try:
             if self._monitor is not None:
                 monitor, self._monitor = self._monitor, None
                 await monitor.__aexit__(None, None, None)
         finally:
-            results = await asyncio.gather(*(component.detach() for component in self._components),
-                                           return_exceptions=True)
-            for component, result in zip(self._components, results, strict=True):
+            for runs in self._remote_runs.values():
+                runs.close()
+            self._remote_runs.clear()
+            self._execute_clients.clear()
+            local = [c for c in self._components if c.node_name not in self._processes]
+            stops: list[tuple[str, Awaitable[Any]]] = [(c.node_name, c.detach()) for c in local]
+            stops += [(name, process.close(PROCESS_GRACE_S)) for name, process in self._processes.items()]
+            results = await asyncio.gather(*(stop for _, stop in stops), return_exceptions=True)
+            for (name, _), result in zip(stops, results, strict=True):
                 if isinstance(result, BaseException):
-                    log.error("component '%s' did not shut down cleanly: %r", component.node_name, result)
+                    log.error("component '%s' did not shut down cleanly: %r", name, result)
+            self._processes = {}
             if self._bridge is not None:
                 bridge, self._bridge = self._bridge, None
                 await bridge.aclose()
 
-    def _watchers(self, event: Event) -> list[tuple[EventEngine, Event]]:
-        """Each running engine that runs actions of ``event``, with the event it knows it by (a
-        callable event's component side is its bridge event; the Monitor's bridge signal alone
-        is not a run of the event's actions)."""
-        candidates: list[tuple[EventEngine, Event]] = []
-        if self._monitor is not None and event.id not in self._signal_only:
-            candidates.append((self._monitor.engine, event))
+    def _waits(self, event: Event, timeout: float | None) -> list[Awaitable[EventRun]]:
+        """A wait for the next run of ``event``'s actions at each running owner, by the event it
+        knows it by (a callable event's component side is its bridge event; the Monitor's bridge
+        signal alone is not a run of the event's actions)."""
+        known = (event, *self._bridged.get(event.id, ()))
+        waits: list[Awaitable[EventRun]] = []
+        monitor = self._monitor
+        if monitor is not None and event.id not in self._signal_only and monitor.engine.watches(event):
+            waits.append(monitor.engine.wait_for(event, timeout))
         for component in self._components:
-            if component.engine is not None:
-                candidates += [(component.engine, e) for e in (event, *self._bridged.get(event.id, ()))]
-        return [(engine, e) for engine, e in candidates if engine.watches(e)]
+            engine = component.engine
+            waits += [engine.wait_for(e, timeout) for e in known if engine is not None and engine.watches(e)]
+        for runs in self._remote_runs.values():
+            waits += [runs.wait_for(e.id, timeout) for e in known if runs.watches(e.id)]
+        return waits
 
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event``'s actions, from the first owner that completes one."""
-        watchers = self._watchers(event)
+        """The next run of ``event``'s actions, from the first owner that completes one (an owner
+        in a child process reports it through its action traces)."""
+        watchers = self._waits(event, timeout)
         if not watchers:
             raise ValueError(f"event '{event.name}' is not watched by any running owner")
-        waits = {asyncio.ensure_future(engine.wait_for(e, timeout)) for engine, e in watchers}
+        waits = {asyncio.ensure_future(wait) for wait in watchers}
         try:
             while True:
                 done, waits = await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
@@ -173,17 +265,44 @@ class Launcher:
             for wait in waits:
                 wait.cancel()
 
-    async def execute(self, action: Action) -> Any:
-        """Run ``action`` now, where it belongs, and return its result (raise its error)."""
+    async def execute(self, action: Action, timeout: float | None = None) -> Any:
+        """Run ``action`` now, where it belongs, and return its result (raise its error): a
+        component action of a component process through its ``execute_method`` service (the
+        action's static arguments as JSON), anything else here. ``timeout`` (or the action's own)
+        bounds a call to another process."""
         if self._monitor is None:
             raise RuntimeError("the launcher is not running: use 'async with launcher' first")
+        action = self._lifecycle_bound(action)
+        name = component_of(action)
+        if name in self._processes:
+            return await self._execute_remote(name, action, timeout or action.timeout)
         outcome = await self._monitor.engine.execute(action)
         if outcome.error is not None:
             raise outcome.error
         return outcome.result
 
+    async def _execute_remote(self, name: str, action: Action, timeout: float | None) -> Any:
+        assert self._monitor is not None
+        request = execute_method.request_for(action)
+        node = self._monitor.node
+        if name not in self._execute_clients:
+            service = resolve_name(f"{name}/execute_method", self.namespace or "/", name)
+            self._execute_clients[name] = node.client(ExecuteMethod, service)
+        call = asyncio.ensure_future(node.call(self._execute_clients[name], request, timeout=timeout))
+        process = self._processes[name]
+        exited = asyncio.ensure_future(process.exited())
+        try:
+            await asyncio.wait({call, exited}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            exited.cancel()
+        if not call.done():
+            call.cancel()
+            raise ProcessExitedError(f"component '{name}' exited while running '{action.name}'")
+        return execute_method.result_of(call.result(), name, request.name)
+
     def bringup(self) -> None:
-        """Run until SIGINT or SIGTERM (blocking; uvloop when installed)."""
+        """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the
+        bringup itself shuts down what was started and returns."""
         try:
             import uvloop
 
@@ -194,14 +313,27 @@ class Launcher:
             runner.run(self._serve())
 
     async def _serve(self) -> None:
-        stop = asyncio.Event()
+        task = asyncio.current_task()
+        assert task is not None
         loop = asyncio.get_running_loop()
+        signalled: list[int] = []
+
+        def on_signal(signum: int) -> None:
+            if not signalled:
+                log.info("%s: shutting down", signal.Signals(signum).name)
+                task.cancel()
+            signalled.append(signum)
+
         for signum in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(signum, stop.set)
+            loop.add_signal_handler(signum, on_signal, signum)
         try:
             async with self:
                 log.info("launcher up: %d component(s)", len(self._components))
-                await stop.wait()
+                await asyncio.Future()  # until a signal cancels this task
+        except asyncio.CancelledError:
+            if not signalled:
+                raise
+            task.uncancel()
         finally:
             for signum in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(signum)

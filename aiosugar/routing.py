@@ -107,16 +107,24 @@ def _owner(event: Event, action: Any, names: dict[str, None]) -> tuple[str, str]
         raise TypeError(f"event '{event.name}': cannot route {action!r}: actions must be Action objects")
     if isinstance(action, SystemAction):
         return ("monitor", "")
-    if isinstance(action, LifecycleAction):
-        _check_known(action.component.node_name, names, event, action)
+    target = lifecycle_target(action)
+    if target is not None:  # a component's own start/stop/restart included: the Launcher runs them
+        _check_known(target[0], names, event, action)
         return ("launcher", "")
     component = component_of(action)
     if component is not None:
         _check_known(component, names, event, action)
-        # a component's own start/stop/restart are lifecycle actions: the Launcher runs them
-        lifecycle = getattr(action.method, "__name__", "") in LIFECYCLE_METHODS
-        return ("launcher", "") if lifecycle else ("component", component)
+        return ("component", component)
     return ("launcher", "")
+
+
+def lifecycle_target(action: Action) -> tuple[str, str] | None:
+    """(component name, ``start``/``stop``/``restart``) when ``action`` changes a component's lifecycle."""
+    if isinstance(action, LifecycleAction):
+        return (str(action.component.node_name), action.method.__name__)
+    component = component_of(action)
+    name = getattr(action.method, "__name__", "")
+    return (component, name) if component is not None and name in LIFECYCLE_METHODS else None
 
 
 def component_of(action: Action) -> str | None:

@@ -160,8 +160,10 @@ class EventRunner:
         finally:
             if len(run.outcomes) < len(self.actions):  # cut short: say which actions did not complete
                 now = time.monotonic()
-                run.outcomes.extend(ActionOutcome(action.name, now, now, cancelled=True)
-                                    for action in self.actions[len(run.outcomes):])
+                for action in self.actions[len(run.outcomes):]:
+                    outcome = ActionOutcome(action.name, now, now, cancelled=True)
+                    self._traced(outcome, trigger)  # every action of a run is traced once
+                    run.outcomes.append(outcome)
             self._finished(run)
 
     async def _run_actions(self, run: EventRun) -> None:

@@ -93,6 +93,10 @@ class Topic:
 
         return Leaf(self, (), None, None)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as its JSON form (rclpy's QoSProfile does not pickle): specs reach child processes."""
+        return (Topic.from_dict, (self.to_dict(),))
+
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "msg_type": self.msg_type, "qos": qos_to_dict(self.qos_profile),
                 "data_timeout": float(self.data_timeout)}

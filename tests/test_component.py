@@ -118,7 +118,7 @@ async def test_builtin_actions_through_execute_method(ros: Bridge) -> None:
 
 @pytest.mark.parametrize(("kind", "success", "response_json", "error"), [
     ("dict", True, '{"a": 1}', ""), ("int", True, "3", ""), ("str", True, '"x"', ""),
-    ("none", True, "", ""), ("true", True, "true", ""), ("false", False, "", "returned False"),
+    ("none", True, "", ""), ("true", True, "true", ""), ("false", False, "false", "returned False"),
     ("object", True, "", "not JSON serializable"),
 ])
 async def test_execute_method_response_mapping(ros: Bridge, kind: str, success: bool, response_json: str,

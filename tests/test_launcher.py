@@ -142,8 +142,6 @@ async def test_refused_before_anything_starts(worker: Worker) -> None:
     assert worker.node is None
     with pytest.raises(ValueError, match="two components are named 'worker'"):
         Launcher().add_pkg([worker, Worker("worker")])
-    with pytest.raises(NotImplementedError, match="multiprocessing"):
-        Launcher().add_pkg([worker], multiprocessing=True)
     with pytest.raises(ValueError, match="ros_log_level"):
         Launcher().add_pkg([worker], ros_log_level="loud")
 

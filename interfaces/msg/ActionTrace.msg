@@ -1,6 +1,8 @@
 # Outcome of one action run, published on the owner's trace topic.
 # Event that triggered the run ("" when the action was executed directly).
 string event
+# Its id (Event.id; "" when executed directly): names need not be unique, ids are.
+string event_id
 # Reception id of the trigger (unique per message on the owner's blackboard).
 string trigger_id
 # Action name (qualified method name).

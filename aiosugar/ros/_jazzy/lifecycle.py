@@ -51,6 +51,8 @@ class JazzyLifecycleNode(JazzyNode):
         super().__init__(rcl, inbox, on_destroy)
         self._hooks = hooks
         self._transition_lock = asyncio.Lock()
+        #: called on the loop with the new state's label after every transition
+        self.state_listeners: list[Callable[[str], None]] = []
         original = rcl._service_change_state
         rcl._services.remove(original)
         service = LoopService(rcl._state_machine.service_change_state, ChangeState, original.srv_name,
@@ -94,11 +96,21 @@ class JazzyLifecycleNode(JazzyNode):
                 code = await self._run_hook(initial)
             except asyncio.CancelledError:  # leave the transition state, or every later request fails
                 machine.trigger_transition_by_label(TransitionCallbackReturn.FAILURE.to_label(), True)
+                self._announce()
                 raise
             machine.trigger_transition_by_label(code.to_label(), True)
             if code == TransitionCallbackReturn.ERROR:
                 machine.trigger_transition_by_label((await self._run_hook(initial)).to_label(), True)
+            self._announce()
             return code == TransitionCallbackReturn.SUCCESS
+
+    def _announce(self) -> None:
+        label = self.state.label
+        for listener in list(self.state_listeners):
+            try:
+                listener(label)
+            except Exception:
+                log.exception("%s: a state listener failed", self.fully_qualified_name)
 
     def _valid_transition(self, transition: int | str) -> int | None:
         machine = self.rcl._state_machine

@@ -1,0 +1,45 @@
+"""The control channel between the launcher and a component process: JSON lines over pipes.
+
+Launcher → child (the child's stdin, after the spec): ``{"id": n, "op": "start" | "stop" |
+"restart", "kwargs": {...}}``; end of stdin means "shut down and exit". Child → launcher (the
+control pipe): ``{"state": label}`` after attaching and after every lifecycle transition, and
+``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per command.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+from typing import Any
+
+#: commands a component process accepts (the component's lifecycle actions)
+OPS = frozenset({"start", "stop", "restart"})
+#: a control line longer than this is a protocol error, not a message
+_LINE_LIMIT = 1 << 20
+
+
+def line(message: dict[str, Any]) -> bytes:
+    return json.dumps(message).encode() + b"\n"
+
+
+def parse(raw: bytes) -> dict[str, Any]:
+    message = json.loads(raw)
+    if not isinstance(message, dict):
+        raise ValueError(f"control message must be a JSON object, not {raw[:80]!r}")
+    return message
+
+
+async def reader(fd: int) -> asyncio.StreamReader:
+    """A stream reader over pipe ``fd`` (owned from now on)."""
+    loop = asyncio.get_running_loop()
+    stream = asyncio.StreamReader(limit=_LINE_LIMIT)
+    await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(stream), os.fdopen(fd, "rb", 0))
+    return stream
+
+
+async def writer(fd: int) -> asyncio.WriteTransport:
+    """A non-blocking write transport over pipe ``fd`` (owned from now on)."""
+    loop = asyncio.get_running_loop()
+    transport, _ = await loop.connect_write_pipe(asyncio.Protocol, os.fdopen(fd, "wb", 0))
+    return transport

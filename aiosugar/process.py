@@ -1,0 +1,122 @@
+"""The entry point of a component process: ``python -m aiosugar.process --control-fd N``.
+
+The Launcher spawns it, writes its spec on stdin (``aiosugar.spec``), then drives it over the
+control channel (``aiosugar._control``). The process builds the component, attaches it to a
+bridge of its own, reports its lifecycle state and runs lifecycle commands; its stdout and
+stderr reach the launcher's output prefixed with the component's name. End of stdin (the
+launcher closed it, or died however it died) or SIGTERM/SIGINT shuts the component down
+cleanly (its ROS entities and shared memory released) and ends the process: exit code 0 when
+the launcher asked, 128 + the signal number after a signal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import os
+import signal
+import sys
+from typing import Any
+
+from . import _control, spec
+from ._log import LOG_LEVELS, set_node_log_level
+
+log = logging.getLogger("aiosugar.process")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m aiosugar.process",
+                                     description="Run one aiosugar component (spawned by a Launcher).")
+    parser.add_argument("--control-fd", type=int, required=True,
+                        help="pipe on which to report lifecycle states and command replies")
+    args = parser.parse_args(argv)
+    process_spec = spec.read(sys.stdin.fileno())
+    level = LOG_LEVELS.get(process_spec.log_level or "info", logging.INFO)
+    logging.basicConfig(stream=sys.stderr, level=level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        import uvloop
+
+        runner = asyncio.Runner(loop_factory=uvloop.new_event_loop)
+    except ImportError:
+        runner = asyncio.Runner()
+    with runner:
+        return runner.run(_serve(process_spec, args.control_fd))
+
+
+async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
+    from .ros import Bridge
+
+    loop = asyncio.get_running_loop()
+    stopped = asyncio.Event()
+    exit_code = 0
+
+    def on_signal(signum: int) -> None:
+        nonlocal exit_code
+        log.info("signal %d: shutting down", signum)
+        exit_code = 128 + signum
+        stopped.set()
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(signum, on_signal, signum)
+    control = await _control.writer(control_fd)
+    commands = await _control.reader(sys.stdin.fileno())
+    component = process_spec.component
+    async with Bridge() as bridge:
+        node = await component.attach(bridge, process_spec.namespace, process_spec.routed)
+        try:
+            if process_spec.log_level:
+                set_node_log_level(node, process_spec.log_level)
+            node.state_listeners.append(lambda label: control.write(_control.line({"state": label})))
+            control.write(_control.line({"state": component.lifecycle_state, "pid": os.getpid()}))
+            running: set[asyncio.Task[None]] = set()
+            reading = asyncio.ensure_future(_read_commands(commands, component, control, running))
+            await _first(reading, stopped)
+            for task in (reading, *running):  # shutting down: commands in flight end here
+                task.cancel()
+            await asyncio.gather(reading, *running, return_exceptions=True)
+        finally:
+            await component.detach()
+    control.close()
+    return exit_code
+
+
+async def _first(reading: asyncio.Task[None], stopped: asyncio.Event) -> None:
+    """Until stdin ends (the reader returns) or a signal arrives."""
+    waiting = asyncio.ensure_future(stopped.wait())
+    try:
+        await asyncio.wait({reading, waiting}, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        waiting.cancel()
+
+
+async def _read_commands(commands: asyncio.StreamReader, component: Any, control: asyncio.WriteTransport,
+                         running: set[asyncio.Task[None]]) -> None:
+    """Run each command in a task of its own (a long restart does not hold the next line)."""
+    while raw := await commands.readline():
+        try:
+            request = _control.parse(raw)
+        except ValueError as exc:
+            log.error("unreadable control line %r: %s", raw[:200], exc)
+            continue
+        task = asyncio.ensure_future(_run_command(request, component, control))
+        running.add(task)
+        task.add_done_callback(running.discard)
+    log.info("stdin closed: shutting down")
+
+
+async def _run_command(request: dict[str, Any], component: Any, control: asyncio.WriteTransport) -> None:
+    reply: dict[str, Any] = {"reply": request.get("id")}
+    op = request.get("op")
+    try:
+        if op not in _control.OPS:
+            raise ValueError(f"unknown command {op!r} (known: {', '.join(sorted(_control.OPS))})")
+        reply["result"] = await getattr(component, op)(**request.get("kwargs", {}))
+    except Exception as exc:
+        log.exception("command %r failed", op)
+        reply["error"] = f"{type(exc).__name__}: {exc}"
+    control.write(_control.line(reply))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

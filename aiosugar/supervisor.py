@@ -1,0 +1,202 @@
+"""A component in a child process, as the launcher sees it: spawn, state, commands, output, reaping.
+
+The child is ``python -m aiosugar.process`` in a session of its own (a Ctrl-C in the launcher's
+terminal reaches the launcher only, which then shuts the children down in order). Its lifecycle
+state is pushed by the child over the control pipe, so ``lifecycle_state`` is always current
+without a ROS round trip; ``start``/``stop``/``restart`` are commands on that channel. Closing
+its stdin asks it to shut down; the launcher dying closes it too, so no child outlives it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import contextlib
+import logging
+import os
+import signal
+import sys
+from typing import Any, TextIO
+
+import anyio
+
+from . import _control, _shm
+
+log = logging.getLogger("aiosugar.launcher")
+
+#: lines of a child's output kept for the error message when it dies
+_TAIL_LINES = 30
+
+
+class ProcessExitedError(RuntimeError):
+    """The component's process ended while the launcher still needed it."""
+
+
+class ComponentProcess:
+    """One component process (``name``), started from an encoded spec (``aiosugar.spec``)."""
+
+    def __init__(self, name: str, spec: bytes, output: TextIO | None = None) -> None:
+        self.name = name
+        self._spec = spec
+        self._output = output
+        self._proc: asyncio.subprocess.Process | None = None
+        self._state = "spawning"
+        self._attached = asyncio.Event()
+        self._pending: dict[int, asyncio.Future[Any]] = {}
+        self._next_id = 0
+        self._tasks: list[asyncio.Task[None]] = []
+        self._tail: collections.deque[str] = collections.deque(maxlen=_TAIL_LINES)
+        self._shm: set[str] = set()
+        self._closing = False
+        self.returncode: int | None = None
+
+    @property
+    def pid(self) -> int | None:
+        return None if self._proc is None else self._proc.pid
+
+    @property
+    def lifecycle_state(self) -> str:
+        """The child's last reported state (``spawning`` before it attached, ``exited`` after)."""
+        return self._state
+
+    async def spawn(self) -> None:
+        """Start the child and return once its component is attached (unconfigured)."""
+        control_read, control_write = os.pipe()
+        creating = asyncio.ensure_future(asyncio.create_subprocess_exec(
+            sys.executable, "-m", "aiosugar.process", "--control-fd", str(control_write),
+            stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+            pass_fds=(control_write,), start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"}))
+        try:
+            self._proc = await asyncio.shield(creating)
+        except asyncio.CancelledError:
+            with contextlib.suppress(Exception):
+                self._proc = await creating  # the child exists: keep it, so close() reaps it
+            os.close(control_read)
+            raise
+        except BaseException:
+            os.close(control_read)
+            raise
+        finally:
+            os.close(control_write)
+        assert self._proc.stdin is not None
+        self._proc.stdin.write(self._spec)
+        reader = await _control.reader(control_read)
+        exited = asyncio.ensure_future(self._watch_exit())
+        self._tasks = [asyncio.ensure_future(self._pump_output()),
+                       asyncio.ensure_future(self._read_control(reader)), exited]
+        attached = asyncio.ensure_future(self._attached.wait())
+        try:
+            await asyncio.wait({attached, exited}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            attached.cancel()
+        if not self._attached.is_set():
+            raise ProcessExitedError(self._exit_text("before its component was attached"))
+        self._shm = await anyio.to_thread.run_sync(_shm.files_of, self._proc.pid)
+
+    async def exited(self) -> int:
+        """Wait for the process to end; its exit code."""
+        if self._proc is None:
+            raise ProcessExitedError(f"component '{self.name}' was never spawned")
+        return await self._proc.wait()
+
+    async def start(self) -> bool:
+        return bool(await self._command("start"))
+
+    async def stop(self) -> bool:
+        return bool(await self._command("stop"))
+
+    async def restart(self, wait_time: float | None = None) -> bool:
+        return bool(await self._command("restart", wait_time=wait_time))
+
+    async def _command(self, op: str, **kwargs: Any) -> Any:
+        if self._proc is None or self.returncode is not None or self._closing:
+            raise ProcessExitedError(f"component '{self.name}' has no running process ({op} refused)")
+        self._next_id += 1
+        command_id = self._next_id
+        future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+        self._pending[command_id] = future
+        assert self._proc.stdin is not None
+        self._proc.stdin.write(_control.line({"id": command_id, "op": op, "kwargs": kwargs}))
+        try:
+            return await future
+        finally:
+            self._pending.pop(command_id, None)
+
+    async def close(self, grace: float = 10.0) -> int:
+        """Ask the child to shut down (end of stdin); SIGTERM after ``grace`` s, SIGKILL 2 s later.
+        Returns its exit code; the shared-memory files of a killed child are removed."""
+        self._closing = True
+        proc = self._proc
+        if proc is None:
+            return 0
+        if proc.stdin is not None and not proc.stdin.is_closing():
+            proc.stdin.close()
+        exited = asyncio.ensure_future(proc.wait())
+        for signum, wait in ((None, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, None)):
+            if signum is not None and proc.returncode is None:
+                if signum == signal.SIGKILL:
+                    self._shm |= await anyio.to_thread.run_sync(_shm.files_of, proc.pid)
+                log.warning("component '%s' (pid %d) still running: sending %s", self.name, proc.pid,
+                            signal.Signals(signum).name)
+                with contextlib.suppress(ProcessLookupError):
+                    proc.send_signal(signum)
+            done, _ = await asyncio.wait({exited}, timeout=wait)
+            if done:
+                break
+        await asyncio.gather(*self._tasks, return_exceptions=True)  # its last output and replies
+        code = exited.result()
+        if code < 0 and self._shm:
+            removed = await anyio.to_thread.run_sync(_shm.remove_orphans, self._shm)
+            if removed:
+                log.info("component '%s' was killed: removed %d shared-memory file(s)", self.name,
+                         len(removed))
+        return code
+
+    async def _pump_output(self) -> None:
+        """Copy the child's output, line by line, prefixed with the component's name."""
+        assert self._proc is not None and self._proc.stdout is not None
+        output = self._output or sys.stderr
+        while raw := await self._proc.stdout.readline():
+            text = raw.decode(errors="replace").rstrip("\n")
+            self._tail.append(text)
+            output.write(f"[{self.name}] {text}\n")
+            output.flush()
+
+    async def _read_control(self, reader: asyncio.StreamReader) -> None:
+        while raw := await reader.readline():
+            try:
+                message = _control.parse(raw)
+            except ValueError as exc:
+                log.error("component '%s': unreadable control line %r: %s", self.name, raw[:200], exc)
+                continue
+            if "state" in message:
+                self._state = str(message["state"])
+                self._attached.set()
+            elif "reply" in message:
+                future = self._pending.get(message["reply"])
+                if future is None or future.done():
+                    continue
+                if "error" in message:
+                    future.set_exception(RuntimeError(f"component '{self.name}': {message['error']}"))
+                else:
+                    future.set_result(message.get("result"))
+
+    async def _watch_exit(self) -> None:
+        assert self._proc is not None
+        self.returncode = await self._proc.wait()
+        await asyncio.gather(*self._tasks[:2], return_exceptions=True)  # its last output and replies
+        self._state = "exited"
+        if not self._closing:
+            log.error("%s", self._exit_text("unexpectedly"))
+        error = ProcessExitedError(self._exit_text("during the command"))
+        for future in self._pending.values():
+            if not future.done():
+                future.set_exception(error)
+
+    def _exit_text(self, when: str) -> str:
+        code = self.returncode if self._proc is None else self._proc.returncode
+        how = (f"was killed by {signal.Signals(-code).name}" if code is not None and code < 0
+               else f"exited with code {code}")
+        tail = "\n".join(self._tail)
+        return f"component '{self.name}' (pid {self.pid}) {how} {when}" + (f"; its last output:\n{tail}"
+                                                                             if tail else "")
