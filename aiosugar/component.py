@@ -22,11 +22,13 @@ from aiosugar_interfaces.srv import ExecuteMethod
 from rclpy.validate_node_name import validate_node_name
 
 from ._numbers import is_positive_finite
+from ._waiters import RunWaiters
 from .action import Action
 from .config import ComponentConfig
 from .decorators import action_info, component_action
-from .engine import EventEngine
+from .engine import EngineStoppedError, EventEngine
 from .events import Event
+from .outcomes import EventRun
 from .ros.abc import RosBridge, Subscription
 from .ros.timers import LoopTimer
 from .topics import Topic
@@ -83,6 +85,7 @@ class BaseComponent:
         self._events: list[tuple[Event, list[Action]]] = []
         self._routed: list[tuple[Event, list[Action]]] = []
         self._engine: EventEngine | None = None
+        self._runs = RunWaiters()  # outlives the engine: wait_for works while inactive too
         self._subscriptions: list[Subscription] = []
         self._timer: LoopTimer | None = None
         self._status: Any = None
@@ -119,6 +122,19 @@ class BaseComponent:
             await self.node.shutdown()
         self.node.destroy()
         self.node = self._status = None
+        self._runs.fail_all(EngineStoppedError(f"component '{self.node_name}' was shut down"))
+        self._runs = RunWaiters()
+
+    def watches(self, event: Event) -> bool:
+        """True when ``event`` is added or routed to this component (active or not)."""
+        return any(e.id == event.id for e, _ in (*self._events, *self._routed))
+
+    async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
+        """The next run of ``event``'s actions here, whenever the component is active."""
+        if not self.watches(event):
+            raise ValueError(f"event '{event.name}' is not watched by component '{self.node_name}'")
+        return await self._runs.wait(event.id, timeout, lambda: (
+            f"event '{event.name}' did not run in component '{self.node_name}' within {timeout} s"))
 
     @property
     def engine(self) -> EventEngine | None:
@@ -161,7 +177,7 @@ class BaseComponent:
             self._subscriptions.append(node.subscribe(topic.name, topic.ros_msg_type, topic.qos_profile,
                                                       handler=functools.partial(self._on_input, topic.name)))
         if self._events or self._routed:
-            self._engine = EventEngine(node)
+            self._engine = EventEngine(node, on_run=self._runs.resolve)
             for event, actions in [*self._events, *self._routed]:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()

@@ -21,6 +21,7 @@ import anyio
 from anyio.abc import TaskGroup
 
 from ._log import RateLimitedLog
+from ._waiters import RunWaiters
 from .action import Action
 from .actions import SystemAction
 from .blackboard import Blackboard, Entry
@@ -74,12 +75,14 @@ class EventEngine:
     ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
-    ``clock`` (monotonic seconds) ages blackboard entries; replace it to test TTLs.
+    ``clock`` (monotonic seconds) ages blackboard entries; replace it to test TTLs. ``on_run``
+    is called with every completed run (on the loop; it must not block).
     """
 
     def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
                  sync_workers: int = 10, shutdown_grace: float = 5.0, trace: bool = True,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 on_run: Callable[[EventRun], None] | None = None) -> None:
         if sync_workers < 1:
             raise ValueError(f"sync_workers must be >= 1, not {sync_workers}")
         self.node = node
@@ -98,7 +101,8 @@ class EventEngine:
         self._tg: TaskGroup | None = None
         self._host: asyncio.Task[None] | None = None
         self._listeners = RunListeners()
-        self._waiters: dict[str, list[asyncio.Future[EventRun]]] = {}
+        self._waiters = RunWaiters()
+        self._on_run = on_run
         self._bound: dict[SystemAction, Action] = {}
         self._trace: Any = None
 
@@ -200,12 +204,8 @@ class EventEngine:
             log.error("%s: actions still running %s s after shutdown began; left behind", self.owner,
                       self._grace)
         self._listeners.close()
-        stopped = EngineStoppedError(f"engine {self.owner} stopped")
-        for waiters in self._waiters.values():
-            for future in waiters:
-                if not future.done():
-                    future.set_exception(stopped)
-        self._waiters.clear()
+        self._waiters.fail_all(EngineStoppedError(f"engine {self.owner} stopped"))
+        self._waiters = RunWaiters()
         if done and not host.cancelled() and host.exception() is not None:
             raise host.exception()  # type: ignore[misc]
 
@@ -346,9 +346,9 @@ class EventEngine:
 
     def _finished(self, run: EventRun) -> None:
         self._listeners.publish(run)
-        for future in self._waiters.pop(run.event.id, ()):
-            if not future.done():
-                future.set_result(run)
+        self._waiters.resolve(run)
+        if self._on_run is not None:
+            self._on_run(run)
 
     def runs(self) -> AsyncIterator[EventRun]:
         """Every completed run from now on, in completion order; ends when the engine stops.
@@ -363,18 +363,8 @@ class EventEngine:
             raise ValueError(f"event '{event.name}' is not watched by {self.owner}")
         if self._host is None:
             raise EngineStoppedError(f"engine {self.owner} is not running: use 'async with engine' first")
-        future: asyncio.Future[EventRun] = asyncio.get_running_loop().create_future()
-        waiters = self._waiters.setdefault(event.id, [])
-        waiters.append(future)
-        try:
-            with anyio.fail_after(timeout):
-                return await future
-        except TimeoutError:
-            raise TimeoutError(f"event '{event.name}' did not run within {timeout} s "
-                               f"({self._watches[event.id].stats})") from None
-        finally:
-            if future in waiters:
-                waiters.remove(future)
+        return await self._waiters.wait(event.id, timeout, lambda: (
+            f"event '{event.name}' did not run within {timeout} s ({self._watches[event.id].stats})"))
 
     def watches(self, event: Event) -> bool:
         return event.id in self._watches

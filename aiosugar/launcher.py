@@ -26,7 +26,7 @@ from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
 from .ros import Bridge
-from .routing import Route, RoutingPlan, component_of, lifecycle_target, route
+from .routing import MONITOR_NODE, Route, RoutingPlan, component_of, lifecycle_target, route
 from .supervisor import ComponentProcess, ProcessExitedError
 from .topics import resolve_name
 from .traces import RemoteRuns
@@ -176,8 +176,12 @@ class Launcher:
                       timeout=action.timeout, name=action.name)
 
     def _watch_remote_runs(self, routed: dict[str, list[tuple[Event, list[Action]]]]) -> None:
+        """Trace subscriptions and ``execute_method`` clients for each process, made before it
+        starts: Fast DDS drops a response to a client the server has not discovered yet."""
         assert self._monitor is not None
         for name in self._processes:
+            service = resolve_name(f"{name}/execute_method", self.namespace or "/", name)
+            self._execute_clients[name] = self._monitor.node.client(ExecuteMethod, service)
             if routed[name]:
                 topic = resolve_name("~/action_trace", self.namespace or "/", name)
                 events = {event.id: (event, len(actions)) for event, actions in routed[name]}
@@ -232,28 +236,33 @@ class Launcher:
                 bridge, self._bridge = self._bridge, None
                 await bridge.aclose()
 
-    def _waits(self, event: Event, timeout: float | None) -> list[Awaitable[EventRun]]:
-        """A wait for the next run of ``event``'s actions at each running owner, by the event it
-        knows it by (a callable event's component side is its bridge event; the Monitor's bridge
-        signal alone is not a run of the event's actions)."""
+    def _waits(self, event: Event, timeout: float | None, owner: str | None) -> list[Awaitable[EventRun]]:
+        """A wait for the next run of ``event``'s actions at each running owner (or just ``owner``),
+        by the event it knows it by (a callable event's component side is its bridge event; the
+        Monitor's bridge signal alone is not a run of the event's actions)."""
         known = (event, *self._bridged.get(event.id, ()))
         waits: list[Awaitable[EventRun]] = []
         monitor = self._monitor
-        if monitor is not None and event.id not in self._signal_only and monitor.engine.watches(event):
+        if (monitor is not None and owner in (None, MONITOR_NODE) and event.id not in self._signal_only
+                and monitor.engine.watches(event)):
             waits.append(monitor.engine.wait_for(event, timeout))
         for component in self._components:
-            engine = component.engine
-            waits += [engine.wait_for(e, timeout) for e in known if engine is not None and engine.watches(e)]
-        for runs in self._remote_runs.values():
-            waits += [runs.wait_for(e.id, timeout) for e in known if runs.watches(e.id)]
+            if component.node_name not in self._processes and owner in (None, component.node_name):
+                waits += [component.wait_for(e, timeout) for e in known if component.watches(e)]
+        for name, runs in self._remote_runs.items():
+            if owner in (None, name):
+                waits += [runs.wait_for(e.id, timeout) for e in known if runs.watches(e.id)]
         return waits
 
-    async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event``'s actions, from the first owner that completes one (an owner
-        in a child process reports it through its action traces)."""
-        watchers = self._waits(event, timeout)
+    async def wait_for(self, event: Event, timeout: float | None = None,
+                       owner: str | None = None) -> EventRun:
+        """The next run of ``event``'s actions, from the first owner that completes one, or from
+        ``owner`` (a component's name, or ``"monitor"`` for the Monitor and the Launcher's
+        actions). An owner in a child process reports its runs through its action traces."""
+        watchers = self._waits(event, timeout, owner)
         if not watchers:
-            raise ValueError(f"event '{event.name}' is not watched by any running owner")
+            where = "any running owner" if owner is None else f"'{owner}'"
+            raise ValueError(f"event '{event.name}' is not watched by {where}")
         waits = {asyncio.ensure_future(wait) for wait in watchers}
         try:
             while True:
@@ -285,9 +294,6 @@ class Launcher:
         assert self._monitor is not None
         request = execute_method.request_for(action)
         node = self._monitor.node
-        if name not in self._execute_clients:
-            service = resolve_name(f"{name}/execute_method", self.namespace or "/", name)
-            self._execute_clients[name] = node.client(ExecuteMethod, service)
         call = asyncio.ensure_future(node.call(self._execute_clients[name], request, timeout=timeout))
         process = self._processes[name]
         exited = asyncio.ensure_future(process.exited())

@@ -10,14 +10,13 @@ the JSON the child published (a value that is not JSON arrives as its ``repr``).
 
 from __future__ import annotations
 
-import asyncio
 import json
 import time
 from typing import Any
 
-import anyio
 from aiosugar_interfaces.msg import ActionTrace
 
+from ._waiters import RunWaiters
 from .engine import EngineStoppedError
 from .events import Event
 from .outcomes import ActionOutcome, EventRun, Trigger
@@ -42,7 +41,7 @@ class RemoteRuns:
         """``events``: event id (as the child knows it) → the recipe's event and its action count."""
         self._events = events
         self._partial: dict[tuple[str, str], list[ActionOutcome]] = {}
-        self._waiters: dict[str, list[asyncio.Future[EventRun]]] = {}
+        self._waiters = RunWaiters()
         self._subscription: Subscription = node.subscribe(trace_topic, ActionTrace, _TRACE_DEPTH,
                                                           handler=self._on_trace)
 
@@ -52,24 +51,12 @@ class RemoteRuns:
     async def wait_for(self, event_id: str, timeout: float | None) -> EventRun:
         """The next run of the event (by the child's event id) this process completes."""
         event = self._events[event_id][0]
-        future: asyncio.Future[EventRun] = asyncio.get_running_loop().create_future()
-        waiters = self._waiters.setdefault(event_id, [])
-        waiters.append(future)
-        try:
-            with anyio.fail_after(timeout):
-                return await future
-        except TimeoutError:
-            raise TimeoutError(f"event '{event.name}' did not run within {timeout} s") from None
-        finally:
-            if future in waiters:
-                waiters.remove(future)
+        return await self._waiters.wait(event_id, timeout,
+                                        lambda: f"event '{event.name}' did not run within {timeout} s")
 
     def close(self) -> None:
         self._subscription.close()
-        for waiters in self._waiters.values():
-            for future in waiters:
-                if not future.done():
-                    future.set_exception(EngineStoppedError("the component process stopped"))
+        self._waiters.fail_all(EngineStoppedError("the component process stopped"))
 
     def _on_trace(self, msg: ActionTrace) -> None:
         known = self._events.get(msg.event_id)
@@ -82,10 +69,7 @@ class RemoteRuns:
         if len(outcomes) < expected:
             return
         del self._partial[key]
-        run = EventRun(Trigger(event, {}, {}, outcomes[0].started), outcomes)
-        for future in self._waiters.pop(msg.event_id, ()):
-            if not future.done():
-                future.set_result(run)
+        self._waiters.resolve(EventRun(Trigger(event, {}, {}, outcomes[0].started), outcomes))
 
 
 def _outcome(msg: ActionTrace) -> ActionOutcome:

@@ -121,3 +121,18 @@ async def test_cancelled_hook_leaves_the_node_usable(ros: Bridge) -> None:
     assert node.state.state_id == State.PRIMARY_STATE_UNCONFIGURED
     node._hooks = None
     assert await node.configure()
+
+
+async def test_a_destroyed_lifecycle_node_leaves_the_graph(ros: Bridge) -> None:
+    """rclpy leaves the state machine (holding the node) to the garbage collector; we do not."""
+    async with Bridge() as other:
+        node = other.create_lifecycle_node("short_lived")
+        observer = ros.create_node("observer")
+        names = observer.rcl.get_node_names
+        async with asyncio.timeout(10):
+            while "short_lived" not in names():
+                await asyncio.sleep(0.01)
+        node.destroy()
+        async with asyncio.timeout(10):
+            while "short_lived" in names():
+                await asyncio.sleep(0.01)

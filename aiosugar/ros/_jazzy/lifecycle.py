@@ -61,6 +61,13 @@ class JazzyLifecycleNode(JazzyNode):
         rcl._service_change_state = service
         self.adopt_service(service)
 
+    def destroy(self) -> None:
+        """Destroy the node and its state machine: rclpy's ``LifecycleNode`` leaves the machine
+        (which holds the node's handle) to the garbage collector, and until it runs the node,
+        and the process's DDS participant with it, stay in the ROS graph."""
+        super().destroy()
+        self.rcl._state_machine.destroy_when_not_in_use()
+
     @property
     def state(self) -> LifecycleState:
         state_id, label = self.rcl._state_machine.current_state
