@@ -1,0 +1,129 @@
+"""Component processes: refusals before anything is spawned, ExecuteMethod bad input, Ctrl-C."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from aiosugar_interfaces.srv import ExecuteMethod
+
+from aiosugar import Action, BaseComponent, Event, Launcher, Topic
+
+from .test_flows import Worker
+
+RECIPES = Path(__file__).parent / "recipes"
+LEVEL = Topic("level", "Float32")
+
+
+def children(pid: int) -> set[int]:
+    """The child processes of ``pid`` (from /proc)."""
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found |= {int(child) for child in (task / "children").read_text().split()}
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+class Holder(BaseComponent):
+    def __init__(self, name: str, lock: object) -> None:
+        super().__init__(name)
+        self.lock = lock
+
+
+async def test_unserialisable_input_is_refused_before_anything_is_spawned() -> None:
+    before = children(os.getpid())
+    worker = Worker()
+    launcher = Launcher()
+    low = Event(LEVEL.msg.data < 1.0, name="low")
+    launcher.add_pkg([worker], multiprocessing=True,
+                     events_actions={low: Action(worker.on_value, args=(threading.Lock(),))})
+    with pytest.raises(ValueError, match=r"event 'low': action '.*on_value' runs in the process of "
+                                         r"component 'worker', but its argument .* is not serialisable"):
+        async with launcher:
+            pass
+    held = Launcher()
+    held.add_pkg([Holder("holder", threading.Lock())], multiprocessing=True)
+    with pytest.raises(ValueError, match="component 'holder' cannot be sent to its process"):
+        async with held:
+            pass
+    stranger = Worker("stranger")
+    unknown = Launcher()
+    unknown.add_pkg([worker], multiprocessing=True,
+                    events_actions={low: Action(stranger.on_value, args=(1.0,))})
+    with pytest.raises(ValueError, match="belongs to component 'stranger', which is not in the recipe"):
+        async with unknown:
+            pass
+    with pytest.raises(ValueError, match="two components are named 'worker'"):
+        Launcher().add_pkg([worker, Worker()], multiprocessing=True)
+    with pytest.raises(TypeError, match="is a component action; it cannot be a condition"):
+        Event(worker.seen)
+    assert children(os.getpid()) == before
+
+
+async def test_execute_method_bad_input_is_answered_and_the_process_keeps_serving(ros) -> None:
+    probe = ros.create_node("probe")
+    client = probe.client(ExecuteMethod, "/worker/execute_method")
+    worker = Worker()
+    launcher = Launcher()
+    launcher.add_pkg([worker], multiprocessing=True)
+
+    async def call(name: str, kwargs_json: str) -> ExecuteMethod.Response:
+        return await probe.call(client, ExecuteMethod.Request(name=name, kwargs_json=kwargs_json), timeout=10)
+
+    async with launcher:
+        unknown = await call("nope", "{}")
+        assert not unknown.success and "does not have a method" in unknown.error_msg
+        undecorated = await call("attach", "{}")
+        assert not undecorated.success and "decorated with @component_action" in undecorated.error_msg
+        broken = await call("on_value", "{not json")
+        assert not broken.success and "invalid kwargs_json" in broken.error_msg
+        listed = await call("on_value", "[1, 2]")
+        assert not listed.success and "expected a JSON object" in listed.error_msg
+        wrong = await call("on_value", '{"volume": 3}')
+        assert not wrong.success and "TypeError" in wrong.error_msg
+        good = await call("on_value", '{"value": 2.5}')
+        assert good.success and good.response_json == "5.0"
+        assert await launcher.execute(Action(worker.seen)) == [2.5]
+        refused = await call("start", "")  # a lifecycle action through the service works too
+        assert refused.success
+
+
+def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:
+    shm_before = set(os.listdir("/dev/shm"))
+    recipe = subprocess.Popen([sys.executable, str(RECIPES / "hanging_bringup.py"), "3"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        seen: list[str] = []
+        deadline = time.monotonic() + 60
+        assert recipe.stdout is not None
+        while sum(line.startswith("[hang_") and "configuring" in line for line in seen) < 3:
+            assert time.monotonic() < deadline, f"components did not start configuring: {seen}"
+            line = recipe.stdout.readline()
+            assert line, f"the recipe exited early ({recipe.wait()}): {seen}"
+            seen.append(line)
+        spawned = children(recipe.pid)
+        assert len(spawned) == 3
+        recipe.send_signal(signal.SIGINT)
+        assert recipe.wait(30) == 0
+        rest = recipe.stdout.read()
+    finally:
+        if recipe.poll() is None:
+            recipe.kill()
+            recipe.wait()
+    assert "[hang_0] configuring hang_0\n" in seen or "[hang_0] configuring hang_0\n" in rest
+    deadline = time.monotonic() + 10
+    while any(alive(pid) for pid in spawned) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(alive(pid) for pid in spawned)
+    assert set(os.listdir("/dev/shm")) - shm_before == set()
