@@ -8,7 +8,8 @@ from .component import BaseComponent
 from .conditions import Condition, MsgPath
 from .config import ComponentConfig
 from .decorators import component_action, component_fallback
-from .engine import EngineStoppedError, EventEngine
+from .engine import EventEngine
+from .errors import EngineStoppedError, ProcessExitedError, RemoteActionError
 from .events import Event
 from .launcher import Launcher
 from .monitor import Monitor
@@ -32,6 +33,8 @@ __all__ = [
     "MissingTriggerData",
     "Monitor",
     "MsgPath",
+    "ProcessExitedError",
+    "RemoteActionError",
     "Topic",
     "Trigger",
     "actions",

@@ -37,17 +37,20 @@ def files_of(pid: int) -> set[str]:
     return found
 
 
+def orphans(paths: Iterable[str]) -> set[str]:
+    """Those of ``paths`` that exist and that no live process maps or holds open."""
+    candidates = {path for path in paths if os.path.exists(path)}
+    for pid in (int(entry) for entry in os.listdir("/proc") if entry.isdigit()):
+        if not candidates:
+            break
+        candidates -= files_of(pid)
+    return candidates
+
+
 def remove_orphans(paths: Iterable[str]) -> list[str]:
     """Remove those of ``paths`` that no live process maps or holds open; returns the removed."""
-    candidates = {path for path in paths if os.path.exists(path)}
-    if not candidates:
-        return []
-    for pid in (int(entry) for entry in os.listdir("/proc") if entry.isdigit()):
-        candidates -= files_of(pid)
-        if not candidates:
-            return []
     removed = []
-    for path in sorted(candidates):
+    for path in sorted(orphans(paths)):
         try:
             os.unlink(path)
             removed.append(path)

@@ -1,5 +1,6 @@
-"""Prebuilt actions: publish, call a service, send an action goal (system actions), start, stop and
-restart a component (lifecycle actions), log.
+"""Prebuilt actions: publish, call a service, send an action goal, change a component's
+parameters or configuration (system actions), start, stop and restart a component (lifecycle
+actions), shut the system down, log.
 
 They run on the owner's ROS node (in a launched system that owner is the Monitor). A
 ``SystemAction`` declared in a recipe is bound to an owner's node when the owner's engine takes
@@ -15,6 +16,10 @@ import math
 from collections.abc import Awaitable, Callable
 from typing import Any
 
+import attrs
+from aiosugar_interfaces.srv import ExecuteMethod
+
+from . import execute_method
 from ._numbers import is_positive_finite
 from .action import Action
 from .ros.abc import RosNode
@@ -113,6 +118,77 @@ def send_action_goal(server_name: str, server_type: Any, request_msg: Any = None
     return SystemAction(f"send_action_goal({server_name})", prepare)
 
 
+def trigger_service(srv_name: str, srv_type: Any, timeout: float | None = 5.0) -> SystemAction:
+    """Call service ``srv_name`` with a default request (Sugarcoat's conversion of the event's
+    message into the request is not offered: build the request and use ``send_srv_request``)."""
+    action = send_srv_request(srv_name, srv_type, None, timeout)
+    action.name = f"trigger_service({srv_name})"
+    return action
+
+
+def trigger_action_server(server_name: str, server_type: Any, timeout: float | None = 5.0) -> SystemAction:
+    """Send a default goal to ``server_name`` and await its result (see ``trigger_service``)."""
+    action = send_action_goal(server_name, server_type, None, timeout)
+    action.name = f"trigger_action_server({server_name})"
+    return action
+
+
+def update_parameter(component: Any, param_name: str, new_value: Any, keep_alive: bool = True,
+                     timeout: float | None = 30.0) -> SystemAction:
+    """Set one configuration field of ``component`` (its ``set_param``, through its
+    ``execute_method`` service, wherever it runs); checked against its config class now."""
+    return update_parameters(component, [param_name], [new_value], keep_alive, timeout)
+
+
+def update_parameters(component: Any, params_names: list[str], new_values: list[Any], keep_alive: bool = True,
+                      timeout: float | None = 30.0) -> SystemAction:
+    """Set several configuration fields of ``component`` (its ``set_params``); see ``update_parameter``."""
+    _component_name(component, "update_parameters")
+    if len(params_names) != len(new_values):
+        raise ValueError(f"update_parameters: {len(params_names)} names but {len(new_values)} values")
+    attrs.evolve(component.config, **dict(zip(params_names, new_values, strict=True)))  # raises if invalid
+    return _component_method(component, "set_params", {"params_names": list(params_names),
+                                                       "new_values": list(new_values),
+                                                       "keep_alive": keep_alive}, timeout)
+
+
+def reconfigure(component: Any, new_config: Any, keep_alive: bool = False,
+                timeout: float | None = 30.0) -> SystemAction:
+    """Give ``component`` a new configuration (an instance of its config class, or a config file
+    path) through its ``reconfigure`` action; a wrong config type is refused now."""
+    _component_name(component, "reconfigure")
+    if isinstance(new_config, type(component.config)):
+        new_config = attrs.asdict(new_config)
+    elif not isinstance(new_config, str):
+        raise TypeError(f"reconfigure: expected a {type(component.config).__name__} or a file path, "
+                        f"not {type(new_config).__name__}")
+    return _component_method(component, "reconfigure", {"new_config": new_config, "keep_alive": keep_alive},
+                             timeout)
+
+
+def _component_name(component: Any, where: str) -> str:
+    if not getattr(type(component), "__aiosugar_component__", False):
+        raise TypeError(f"{where}: expected a component, not {component!r}")
+    return str(component.node_name)
+
+
+def _component_method(component: Any, method: str, kwargs: dict[str, Any],
+                      timeout: float | None) -> SystemAction:
+    """A system action calling ``method(**kwargs)`` through the component's ``execute_method``."""
+    name = component.node_name
+    request = execute_method.method_request(method, kwargs, f"{method}({name})")
+
+    def prepare(node: RosNode) -> Callable[[], Awaitable[Any]]:
+        client = node.client(ExecuteMethod, f"{name}/execute_method")
+
+        async def run() -> Any:
+            return execute_method.result_of(await node.call(client, request, timeout=timeout), name, method)
+
+        return run
+
+    return SystemAction(f"{method}({name})", prepare)
+
+
 def _message_or_default(expected: type, given: Any, where: str) -> Any:
     """``given``, or a default ``expected()`` if None; ``TypeError`` if it is another type."""
     msg = expected() if given is None else given
@@ -145,6 +221,21 @@ def stop(component: Any) -> LifecycleAction:
 def restart(component: Any, wait_time: float | None = None) -> LifecycleAction:
     """Deactivate, wait ``wait_time`` seconds, activate ``component``."""
     return LifecycleAction(component, "restart", wait_time=wait_time)
+
+
+class ShutdownAction(Action):
+    """Shut the whole system down: run by the Launcher, which binds it to itself."""
+
+    def __init__(self) -> None:
+        super().__init__(self._unbound, name="shutdown")
+
+    async def _unbound(self) -> None:
+        raise TypeError("shutdown runs in a Launcher (route it through launcher.on / add_pkg)")
+
+
+def shutdown() -> ShutdownAction:
+    """End ``launcher.bringup()`` (and set ``launcher.shutdown_requested`` for ``async with`` users)."""
+    return ShutdownAction()
 
 
 def log(msg: str, logger_name: str | None = None) -> Action:

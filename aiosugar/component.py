@@ -9,28 +9,34 @@ transition callbacks, and subclasses extend them through ``custom_on_*`` (``def`
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import functools
 import inspect
-import json
 import logging
-from collections.abc import Iterable
+import re
+from collections.abc import AsyncIterator, Iterable
 from typing import Any
 
 import anyio
+import attrs
 from aiosugar_interfaces.msg import ComponentStatus
 from aiosugar_interfaces.srv import ExecuteMethod
 from rclpy.validate_node_name import validate_node_name
 
+from . import execute_method
 from ._numbers import is_positive_finite
 from ._waiters import RunWaiters
 from .action import Action
 from .config import ComponentConfig
-from .decorators import action_info, component_action
-from .engine import EngineStoppedError, EventEngine
+from .decorators import component_action
+from .engine import EventEngine
+from .errors import EngineStoppedError
 from .events import Event
 from .outcomes import EventRun
+from .parameters import ConfigParameters
 from .ros.abc import RosBridge, Subscription
 from .ros.timers import LoopTimer
+from .ros.types import resolve_type
 from .topics import Topic
 
 log = logging.getLogger("aiosugar.component")
@@ -70,8 +76,18 @@ class BaseComponent:
 
     def __init__(self, component_name: str, inputs: Iterable[Topic] | None = None,
                  outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None,
-                 config_file: str | None = None) -> None:
+                 config_file: str | None = None, fallbacks: Any = None, main_action_type: Any = None,
+                 main_srv_type: Any = None) -> None:
         validate_node_name(component_name)
+        if fallbacks is not None:
+            raise NotImplementedError("component fallbacks are not supported yet")
+        if main_action_type is not None:
+            raise NotImplementedError("the action_server run type (main_action_type) is not supported yet")
+        self.fallbacks = fallbacks
+        self.main_srv_type = None if main_srv_type is None else resolve_type(main_srv_type, "srv")
+        #: the main service of the ``server`` run type: ``<name>/<snake_case of its type>``
+        self.main_srv_name = (None if self.main_srv_type is None
+                              else f"{component_name}/{_snake_case(self.main_srv_type.__name__)}")
         self.node_name = component_name
         self.inputs = _topics(inputs, "inputs")
         self.outputs = _topics(outputs, "outputs")
@@ -88,6 +104,9 @@ class BaseComponent:
         self._runs = RunWaiters()  # outlives the engine: wait_for works while inactive too
         self._subscriptions: list[Subscription] = []
         self._timer: LoopTimer | None = None
+        self._executed_once = False
+        self._main_service: Any = None
+        self._parameters: ConfigParameters | None = None
         self._status: Any = None
         self._transitions: set[asyncio.Task[bool]] = set()
         self._lifecycle_lock = asyncio.Lock()
@@ -109,6 +128,7 @@ class BaseComponent:
         self.node = bridge.create_lifecycle_node(self.node_name, namespace, hooks=self)
         self._status = self.node.publisher(f"{self.node_name}/status", ComponentStatus, 1)
         self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
+        self._parameters = ConfigParameters(self, self.node)
         return self.node
 
     async def detach(self) -> None:
@@ -121,7 +141,7 @@ class BaseComponent:
         if self.lifecycle_state not in ("finalized", "unconfigured"):
             await self.node.shutdown()
         self.node.destroy()
-        self.node = self._status = None
+        self.node = self._status = self._parameters = None
         self._runs.fail_all(EngineStoppedError(f"component '{self.node_name}' was shut down"))
         self._runs = RunWaiters()
 
@@ -151,6 +171,8 @@ class BaseComponent:
     async def on_configure(self, _previous: Any) -> bool | None:
         if self.config_file is not None:  # re-read on every configure, as Sugarcoat does
             self.config = self.config.updated_from_file(self.config_file, self.node_name)
+            if self._parameters is not None:
+                self._parameters.sync()
         return await _maybe_await(self.custom_on_configure())
 
     async def on_activate(self, previous: Any) -> bool | None:
@@ -182,8 +204,12 @@ class BaseComponent:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()
         if self.config.run_type == "timed":
-            self._timer = node.timer(1.0 / self.config.loop_rate, self._execution_step)
-        self._status.publish(ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, msg="Running - Healthy"))
+            self._timer = node.timer(1.0 / self.config.loop_rate, self._step)
+        elif self.config.run_type == "server":
+            if self.main_srv_type is None:
+                raise TypeError(f"component '{self.node_name}' has run_type 'server' but no main_srv_type")
+            self._main_service = node.serve(self.main_srv_type, self.main_srv_name, self._on_main_request)
+        self._publish_status(ComponentStatus.STATUS_HEALTHY, "Running - Healthy")
         return await _maybe_await(self.custom_on_activate())
 
     async def on_deactivate(self, _previous: Any) -> bool | None:
@@ -199,8 +225,11 @@ class BaseComponent:
 
     async def _stop_running(self) -> None:
         if self._timer is not None:
-            self._timer.cancel()
+            self._timer.stop()  # a step in progress finishes (it may be the one stopping us)
             self._timer = None
+        if self._main_service is not None:
+            self.node.unserve(self._main_service)
+            self._main_service = None
         if self._engine is not None:
             engine, self._engine = self._engine, None
             await engine.__aexit__(None, None, None)
@@ -214,6 +243,21 @@ class BaseComponent:
 
     def _on_input(self, name: str, msg: Any) -> None:
         self.inputs_msgs[name] = msg
+
+    async def _step(self) -> None:
+        await _maybe_await(self._execution_step())
+        if not self._executed_once:  # after the first step, as in Sugarcoat
+            self._executed_once = True
+            await _maybe_await(self._execute_once())
+
+    async def _on_main_request(self, request: Any) -> Any:
+        """The main service: ``main_service_callback`` (``async def`` on the loop, ``def`` in a thread)."""
+        response = self.main_srv_type.Response()
+        if inspect.iscoroutinefunction(self.main_service_callback):
+            result = await self.main_service_callback(request, response)
+        else:
+            result = await anyio.to_thread.run_sync(self.main_service_callback, request, response)
+        return response if result is None else result
 
     # -- what subclasses override --------------------------------------------------------------
 
@@ -234,6 +278,14 @@ class BaseComponent:
 
     def _execution_step(self) -> Any:
         """One step of the ``timed`` run type (``def`` or ``async def``); the default does nothing."""
+
+    def _execute_once(self) -> Any:
+        """Run once, after the first ``_execution_step`` (``def`` or ``async def``)."""
+
+    def main_service_callback(self, request: Any, response: Any) -> Any:
+        """Answer the main service of the ``server`` run type: fill and return ``response``."""
+        raise NotImplementedError(f"component '{self.node_name}' has run_type 'server': override "
+                                  "main_service_callback(request, response)")
 
     # -- built-in component actions ------------------------------------------------------------
 
@@ -286,52 +338,107 @@ class BaseComponent:
             await anyio.sleep(wait_time)
         return await self._start()
 
-    # -- execute_method --------------------------------------------------------------------------
+    @component_action
+    async def set_param(self, param_name: str, new_value: Any, keep_alive: bool = True) -> bool:
+        """Set one configuration field (validated); without ``keep_alive``: stop, set, start."""
+        return await self.set_params([param_name], [new_value], keep_alive)
+
+    @component_action
+    async def set_params(self, params_names: list[str], new_values: list[Any],
+                         keep_alive: bool = True) -> bool:
+        """Set several configuration fields at once (all validated first); see ``set_param``."""
+        if len(params_names) != len(new_values):
+            raise ValueError(f"set_params: {len(params_names)} names but {len(new_values)} values")
+        known = {field.name for field in attrs.fields(type(self.config))}
+        unknown = [name for name in params_names if name not in known]
+        if unknown:
+            raise ValueError(f"component '{self.node_name}' has no configuration field "
+                             f"{', '.join(unknown)} (fields: {', '.join(sorted(known))})")
+        config = attrs.evolve(self.config, **dict(zip(params_names, new_values, strict=True)))
+        if keep_alive or self.lifecycle_state != "active":
+            self._use_config(config)
+            return True
+        return await self._transition(self._swap_config(config))
+
+    async def _swap_config(self, config: ComponentConfig) -> bool:
+        if not await self._stop():
+            return False
+        self._use_config(config)
+        return await self._start()
+
+    def _use_config(self, config: ComponentConfig) -> None:
+        self.config = config
+        if self._parameters is not None:
+            self._parameters.sync()
+
+    @component_action
+    async def reconfigure(self, new_config: Any, keep_alive: bool = False) -> bool:
+        """Use ``new_config``: a config of this component's class, a dict of its fields, or a
+        config file path (read now and on every configure). Without ``keep_alive`` the component
+        goes down to unconfigured and back to the state it was in (configure, then activate if
+        it was active); with it, the new values apply in place."""
+        if isinstance(new_config, str):
+            config = self.config.updated_from_file(new_config, self.node_name)
+            config_file: str | None = new_config
+        elif isinstance(new_config, dict):
+            config, config_file = attrs.evolve(self.config, **new_config), None
+        elif isinstance(new_config, type(self.config)):
+            config, config_file = new_config, None
+        else:
+            raise TypeError(f"reconfigure: expected a {type(self.config).__name__}, a dict or a file "
+                            f"path, not {type(new_config).__name__}")
+        if keep_alive or self.node is None:
+            self.config_file = config_file
+            self._use_config(config)
+            return True
+        return await self._transition(self._reconfigure(config, config_file))
+
+    async def _reconfigure(self, config: ComponentConfig, config_file: str | None) -> bool:
+        initial = self.lifecycle_state
+        if initial == "active" and not await self.node.deactivate():
+            return False
+        if self.lifecycle_state == "inactive" and not await self.node.cleanup():
+            return False
+        self.config_file = config_file
+        self._use_config(config)
+        if initial == "unconfigured":
+            return True
+        if not await self.node.configure():
+            return False
+        return await self.node.activate() if initial == "active" else True
+
+    @contextlib.asynccontextmanager
+    async def safe_restart(self) -> AsyncIterator[None]:
+        """``async with component.safe_restart():`` stop (deactivate, clean up), run the block,
+        then configure and activate again, even if the block raised (its error propagates). Not
+        ACTIVE again within ``config.wait_for_restart_time`` s: a component-failure status and
+        ``RuntimeError``."""
+        await self._transition(self._stop_and_clean())
+        try:
+            yield
+        finally:
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(self.config.wait_for_restart_time):
+                    await self.start()
+            if self.lifecycle_state != "active":
+                self._publish_status(ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
+                                     "restart failed", src_components=[self.node_name])
+                raise RuntimeError(f"Error restarting the component '{self.node_name}': it is "
+                                   f"{self.lifecycle_state} after safe_restart")
+
+    async def _stop_and_clean(self) -> bool:
+        return await self._stop() and (self.lifecycle_state != "inactive" or await self.node.cleanup())
+
+    def _publish_status(self, code: int, msg: str, **sources: list[str]) -> None:
+        if self._status is not None:
+            self._status.publish(ComponentStatus(status=code, msg=msg, **sources))
 
     async def _execute_method(self, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
-        """Sugarcoat's mapping: bool → success (True also as ``"true"``), None → success and no
-        JSON, anything else → its JSON (or success with an error message if not serialisable)."""
-        response = ExecuteMethod.Response()
-        if action_info(getattr(type(self), request.name, None)) is None:
-            response.error_msg = (f"component '{self.node_name}' does not have a method with requested "
-                                  f"name '{request.name}' decorated with @component_action or "
-                                  "@component_fallback")
-            return response
-        try:
-            kwargs = json.loads(request.kwargs_json) if request.kwargs_json.strip() else {}
-            if not isinstance(kwargs, dict):
-                raise ValueError(f"expected a JSON object, got {type(kwargs).__name__}")
-        except ValueError as exc:
-            response.error_msg = f"invalid kwargs_json for '{request.name}': {exc}"
-            return response
-        method = getattr(self, request.name)
-        try:
-            if inspect.iscoroutinefunction(method):
-                result = await method(**kwargs)
-            else:
-                result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs))
-        except Exception as exc:
-            log.warning("%s: execute_method '%s' raised %r", self.node_name, request.name, exc)
-            response.error_msg = f"'{request.name}' raised {type(exc).__name__}: {exc}"
-            return response
-        _fill_response(response, request.name, result)
-        return response
+        return await execute_method.answer(self, request)
 
 
-def _fill_response(response: ExecuteMethod.Response, name: str, result: Any) -> None:
-    if isinstance(result, bool):
-        response.success = result
-        response.response_json = json.dumps(result)  # "false" too: the caller can tell it from an error
-        if not result:
-            response.error_msg = f"'{name}' returned False"
-        return
-    response.success = True
-    if result is None:
-        return
-    try:
-        response.response_json = json.dumps(result)
-    except (TypeError, ValueError) as exc:
-        response.error_msg = f"result of '{name}' is not JSON serializable: {exc}"
+def _snake_case(name: str) -> str:
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
 
 
 def _construct(cls: type[BaseComponent], args: tuple[Any, ...], kwargs: dict[str, Any]) -> BaseComponent:

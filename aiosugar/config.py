@@ -20,7 +20,7 @@ import yaml
 log = logging.getLogger("aiosugar.config")
 
 RUN_TYPES = ("timed", "event", "server", "action_server")
-_IMPLEMENTED_RUN_TYPES = ("timed", "event")
+_IMPLEMENTED_RUN_TYPES = ("timed", "event", "server")
 COMMON_SECTION = "/**"
 
 C = TypeVar("C", bound="ComponentConfig")
@@ -44,10 +44,13 @@ def _run_type(value: Any) -> str:
 
 @attrs.define(kw_only=True, on_setattr=[attrs.setters.convert, attrs.setters.validate])
 class ComponentConfig:
-    """``loop_rate`` (Hz) of the ``timed`` step; ``run_type`` (``timed`` or ``event``)."""
+    """``loop_rate`` (Hz) of the ``timed`` step; ``run_type``: ``timed`` (``_execution_step`` at
+    ``loop_rate``), ``event`` (events only), ``server`` (the main service); ``wait_for_restart_time``
+    (s) bounds the restart of ``safe_restart``."""
 
     loop_rate: float = attrs.field(default=100.0, validator=_in_range(1e-4, 1e9))
     run_type: str = attrs.field(default="timed", converter=_run_type)
+    wait_for_restart_time: float = attrs.field(default=60.0, validator=_in_range(1e-3, 1e9))
 
     @classmethod
     def from_file(cls: type[C], path: str | Path, component_name: str) -> C:

@@ -25,6 +25,7 @@ from ._waiters import RunWaiters
 from .action import Action
 from .actions import SystemAction
 from .blackboard import Blackboard, Entry
+from .errors import EngineStoppedError
 from .events import Event
 from .listeners import RunListeners
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
@@ -35,10 +36,6 @@ from .topics import Topic, resolve_name
 
 log = logging.getLogger("aiosugar.engine")
 _limited = RateLimitedLog(log)
-
-
-class EngineStoppedError(RuntimeError):
-    """The engine is not running (``wait_for`` outside ``async with``, or it stopped meanwhile)."""
 
 
 class _Watch:

@@ -21,13 +21,13 @@ from . import execute_method, spec
 from ._log import LOG_LEVELS, set_node_log_level
 from .action import Action
 from .component import BaseComponent
-from .engine import EngineStoppedError
+from .errors import EngineStoppedError, ProcessExitedError
 from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
 from .ros import Bridge
 from .routing import MONITOR_NODE, Route, RoutingPlan, component_of, lifecycle_target, route
-from .supervisor import ComponentProcess, ProcessExitedError
+from .supervisor import ComponentProcess
 from .topics import resolve_name
 from .traces import RemoteRuns
 

@@ -21,15 +21,12 @@ from typing import Any, TextIO
 import anyio
 
 from . import _control, _shm
+from .errors import ProcessExitedError
 
 log = logging.getLogger("aiosugar.launcher")
 
 #: lines of a child's output kept for the error message when it dies
 _TAIL_LINES = 30
-
-
-class ProcessExitedError(RuntimeError):
-    """The component's process ended while the launcher still needed it."""
 
 
 class ComponentProcess:

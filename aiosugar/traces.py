@@ -17,21 +17,13 @@ from typing import Any
 from aiosugar_interfaces.msg import ActionTrace
 
 from ._waiters import RunWaiters
-from .engine import EngineStoppedError
+from .errors import EngineStoppedError, RemoteActionError
 from .events import Event
 from .outcomes import ActionOutcome, EventRun, Trigger
 from .ros.abc import RosNode, Subscription
 
 #: a trace topic keeps this many traces for a slow reader
 _TRACE_DEPTH = 100
-
-
-class RemoteActionError(RuntimeError):
-    """An action that failed in another process (``kind`` is the exception's type name there)."""
-
-    def __init__(self, kind: str, message: str) -> None:
-        super().__init__(f"{kind}: {message}" if message else kind)
-        self.kind = kind
 
 
 class RemoteRuns:

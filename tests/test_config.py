@@ -21,8 +21,9 @@ def test_validated_on_every_assignment() -> None:
         config.loop_rate = -1
     with pytest.raises(ValueError, match="run_type must be one of"):
         config.run_type = "sometimes"
-    with pytest.raises(NotImplementedError, match="server"):
-        ComponentConfig(run_type="server")
+    assert ComponentConfig(run_type="Server").run_type == "server"
+    with pytest.raises(NotImplementedError, match="action_server"):
+        ComponentConfig(run_type="action_server")
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json", ".toml"])

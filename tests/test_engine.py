@@ -533,7 +533,7 @@ async def test_restart_waits_out_keep_event_delay() -> None:
 
 
 async def test_engine_can_be_entered_again_and_stops_waiters_cleanly() -> None:
-    from aiosugar.engine import EngineStoppedError
+    from aiosugar import EngineStoppedError
 
     event = Event(A.msg.data > 1.0)
     engine = EventEngine()

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar import Action, BaseComponent, Event, Launcher, Topic
+from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm
 
 from .test_flows import Worker
 
@@ -100,7 +100,6 @@ async def test_execute_method_bad_input_is_answered_and_the_process_keeps_servin
 
 
 def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:
-    shm_before = set(os.listdir("/dev/shm"))
     recipe = subprocess.Popen([sys.executable, str(RECIPES / "hanging_bringup.py"), "3"],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -114,6 +113,8 @@ def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:
             seen.append(line)
         spawned = children(recipe.pid)
         assert len(spawned) == 3
+        ours = set().union(*(_shm.files_of(pid) for pid in (recipe.pid, *spawned)))
+        assert ours  # Fast DDS segments and ports
         recipe.send_signal(signal.SIGINT)
         assert recipe.wait(30) == 0
         rest = recipe.stdout.read()
@@ -126,4 +127,4 @@ def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:
     while any(alive(pid) for pid in spawned) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(alive(pid) for pid in spawned)
-    assert set(os.listdir("/dev/shm")) - shm_before == set()
+    assert _shm.orphans(ours) == set()  # gone, or port files other live participants still use

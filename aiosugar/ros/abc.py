@@ -66,7 +66,12 @@ class Timer(ABC):
     period: float
 
     @abstractmethod
-    def cancel(self) -> None: ...
+    def cancel(self) -> None:
+        """Stop now, cancelling a callback in progress."""
+
+    @abstractmethod
+    def stop(self) -> None:
+        """No further ticks; a callback in progress finishes first."""
 
 
 class RosNode(ABC):
@@ -97,6 +102,10 @@ class RosNode(ABC):
     @abstractmethod
     def serve(self, srv_type: Any, name: str, handler: ServiceHandler, qos: QoS | None = None) -> Any:
         """Answer a service on the loop; the response is sent when the handler returns."""
+
+    @abstractmethod
+    def unserve(self, service: Any) -> None:
+        """Stop answering a service made by ``serve`` (handlers still running are cancelled)."""
 
     @abstractmethod
     def action_client(self, action_type: Any, name: str) -> Any: ...

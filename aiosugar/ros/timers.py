@@ -47,20 +47,34 @@ class LoopTimer(Timer):
         self.period = period
         self._callback = callback
         self._name = name
+        self._in_callback = False
+        self._stopping = False
         self._task = asyncio.get_running_loop().create_task(self._run(), name=f"aiosugar-{name}")
 
     async def _run(self) -> None:
         async for _ in ticks(self.period, self._name):
+            self._in_callback = True
             try:
                 result = self._callback()
                 if inspect.isawaitable(result):
                     await result
             except Exception:
                 log.exception("%s callback raised; the timer keeps running", self._name)
+            finally:
+                self._in_callback = False
+            if self._stopping:
+                return
 
     @property
     def active(self) -> bool:
         return not self._task.done()
 
     def cancel(self) -> None:
+        """Stop now, cancelling a callback in progress."""
         self._task.cancel()
+
+    def stop(self) -> None:
+        """No further ticks; a callback in progress finishes first (it may be the one stopping us)."""
+        self._stopping = True
+        if not self._in_callback:
+            self._task.cancel()

@@ -21,6 +21,9 @@ from .node import JazzyNode
 _Node = TypeVar("_Node", bound=JazzyNode)
 
 
+#: hidden (leading underscore) so ``ros2 node list`` does not show it
+_KEEPER_NODE = "_aiosugar_bridge"
+
 class JazzyBridge(RosBridge):
     """Owns a private rclpy ``Context`` (so it embeds beside other rclpy users) and the thread.
 
@@ -39,6 +42,7 @@ class JazzyBridge(RosBridge):
         self._thread: ExecutorThread | None = None
         self._inbox: Inbox | None = None
         self._nodes: list[JazzyNode] = []
+        self._keeper: Node | None = None
 
     @property
     def running(self) -> bool:
@@ -53,6 +57,11 @@ class JazzyBridge(RosBridge):
                    signal_handler_options=SignalHandlerOptions.NO)
         try:
             thread = ExecutorThread(context, self._executor_kind, loop)
+            # A hidden node, never spun, keeps the DDS participant until aclose(): the participant
+            # goes with the context's last node, and destroying it while the executor thread runs
+            # can deadlock (Fast DDS waits for a listener that waits for the GIL).
+            self._keeper = Node(_KEEPER_NODE, context=context, enable_rosout=False,
+                                start_parameter_services=False)
         except BaseException:
             context.shutdown()
             raise
@@ -74,6 +83,9 @@ class JazzyBridge(RosBridge):
             self._inbox.close(BridgeClosedError("the ROS bridge closed before an answer came"))
         for node in list(self._nodes):
             node.destroy()
+        if self._keeper is not None:
+            self._keeper.destroy_node()
+            self._keeper = None
         context.try_shutdown()
 
     def create_node(self, name: str, namespace: str = "", **node_options: Any) -> JazzyNode:

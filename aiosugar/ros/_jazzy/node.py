@@ -78,6 +78,12 @@ class JazzyNode(RosNode):
         self.adopt_service(service)
         return service
 
+    def unserve(self, service: LoopService) -> None:
+        service.cancel_pending()
+        if service in self._services:
+            self._services.remove(service)
+        self.rcl.destroy_service(service)
+
     def adopt_service(self, service: LoopService) -> None:
         """Register a loop-answered service with the node, as ``Node.create_service`` does."""
         service.callback_group.add_entity(service)
