@@ -20,6 +20,7 @@ from aiosugar_interfaces.srv import ExecuteMethod
 from . import execute_method, spec
 from ._log import LOG_LEVELS, set_node_log_level
 from .action import Action
+from .actions import ShutdownAction
 from .component import BaseComponent
 from .errors import EngineStoppedError, ProcessExitedError
 from .events import Event
@@ -64,6 +65,8 @@ class Launcher:
         self._bridged: dict[str, list[Event]] = {}
         #: callable events whose only Monitor action is the bridge signal
         self._signal_only: set[str] = set()
+        #: set by the ``shutdown`` action; ``bringup()`` returns when it is
+        self.shutdown_requested = asyncio.Event()
 
     def add_pkg(self, components: Sequence[BaseComponent], events_actions: dict[Event, Any] | None = None,
                 multiprocessing: bool = False, activate_all_components_on_start: bool = True,
@@ -163,11 +166,15 @@ class Launcher:
         return routed
 
     def _bound(self, plan: RoutingPlan) -> RoutingPlan:
-        """The plan with each lifecycle action of a component process bound to that process."""
-        routes = [Route(r.event, tuple(map(self._lifecycle_bound, r.actions))) for r in plan.launcher]
+        """The plan with the Launcher's actions bound (see ``_bound_here``)."""
+        routes = [Route(r.event, tuple(map(self._bound_here, r.actions))) for r in plan.launcher]
         return dataclasses.replace(plan, launcher=routes)
 
-    def _lifecycle_bound(self, action: Action) -> Action:
+    def _bound_here(self, action: Action) -> Action:
+        """``action`` bound to what runs it here: ``shutdown`` to this launcher, a lifecycle
+        action of a component process to that process."""
+        if isinstance(action, ShutdownAction):
+            return Action(self.request_shutdown, name=action.name)
         target = lifecycle_target(action)
         if target is None or target[0] not in self._processes:
             return action
@@ -274,6 +281,13 @@ class Launcher:
             for wait in waits:
                 wait.cancel()
 
+    def request_shutdown(self) -> bool:
+        """Ask for the system to shut down (what ``actions.shutdown()`` runs): ``bringup()``
+        returns; ``async with`` users await ``shutdown_requested``."""
+        log.info("shutdown requested")
+        self.shutdown_requested.set()
+        return True
+
     async def execute(self, action: Action, timeout: float | None = None) -> Any:
         """Run ``action`` now, where it belongs, and return its result (raise its error): a
         component action of a component process through its ``execute_method`` service (the
@@ -281,7 +295,7 @@ class Launcher:
         bounds a call to another process."""
         if self._monitor is None:
             raise RuntimeError("the launcher is not running: use 'async with launcher' first")
-        action = self._lifecycle_bound(action)
+        action = self._bound_here(action)
         name = component_of(action)
         if name in self._processes:
             return await self._execute_remote(name, action, timeout or action.timeout)
@@ -335,7 +349,7 @@ class Launcher:
         try:
             async with self:
                 log.info("launcher up: %d component(s)", len(self._components))
-                await asyncio.Future()  # until a signal cancels this task
+                await self.shutdown_requested.wait()  # or a signal cancels this task
         except asyncio.CancelledError:
             if not signalled:
                 raise

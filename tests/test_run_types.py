@@ -1,0 +1,138 @@
+"""Ports of the original's server_run_test, timed_run_test and safe_restart_test, in this process."""
+
+import asyncio
+
+import pytest
+from aiosugar_interfaces.msg import ComponentStatus
+from std_srvs.srv import SetBool
+
+from aiosugar import BaseComponent, Bridge, ComponentConfig, Event, Launcher, Topic, actions
+
+
+class Switch(BaseComponent):
+    """A ``server`` component: its main service is ``switch/set_bool``."""
+
+    def __init__(self) -> None:
+        super().__init__("switch", config=ComponentConfig(run_type="server"), main_srv_type="SetBool")
+        self.requests: list[bool] = []
+
+    async def main_service_callback(self, request: SetBool.Request, response: SetBool.Response):
+        self.requests.append(request.data)
+        response.success = True
+        response.message = f"set to {request.data}"
+        return response
+
+
+async def test_server_run_type_answers_its_main_service_from_a_monitor_action() -> None:
+    switch = Switch()
+    assert switch.main_srv_name == "switch/set_bool"
+    status = Topic("switch/status", "ComponentStatus")
+    up = Event(status, handle_once=True, name="switch up")
+    launcher = Launcher()
+    launcher.add_pkg([switch], ros_log_level="debug", events_actions={
+        up: actions.send_srv_request("switch/set_bool", SetBool, SetBool.Request(data=True), timeout=10)})
+    async with launcher:
+        run = await launcher.wait_for(up, 20)
+    (response,) = run.results
+    assert response.success and response.message == "set to True" and switch.requests == [True]
+
+
+async def test_a_server_without_a_service_type_fails_to_activate(ros: Bridge) -> None:
+    component = BaseComponent("typeless", config=ComponentConfig(run_type="server"))
+    await component.attach(ros)
+    assert not await component.start()
+    assert component.lifecycle_state != "active"
+    await component.detach()
+
+
+class Ticking(BaseComponent):
+    def __init__(self, name: str = "ticking", **kwargs) -> None:
+        super().__init__(name, config=ComponentConfig(loop_rate=10.0, **kwargs))
+        self.steps = 0
+        self.once_after: int | None = None
+        self.once = asyncio.Event()
+
+    def _execution_step(self) -> None:
+        self.steps += 1
+
+    async def _execute_once(self) -> None:
+        self.once_after = self.steps
+        self.once.set()
+
+
+async def test_timed_run_type_steps_then_executes_once(ros: Bridge) -> None:
+    component = Ticking()
+    await component.attach(ros)
+    assert await component.start()
+    await asyncio.wait_for(component.once.wait(), 10)
+    assert component.once_after == 1  # after the first step, as in the original
+    await component.detach()
+
+
+class Restarting(Ticking):
+    """Calls ``safe_restart`` from its first step, as the original's test does."""
+
+    def __init__(self, name: str, block: str) -> None:
+        super().__init__(name, wait_for_restart_time=10.0)
+        self.block = block
+        self.value = 0
+        self.outcome: asyncio.Future[BaseException | None] = asyncio.get_running_loop().create_future()
+
+    async def _execution_step(self) -> None:
+        self.steps += 1
+        if self.steps > 1 or self.outcome.done():
+            return
+        try:
+            async with self.safe_restart():
+                assert self.lifecycle_state == "unconfigured"
+                if self.block == "raises":
+                    raise ValueError("inside the block")
+                self.value = 42
+        except (ValueError, RuntimeError) as exc:
+            self.outcome.set_result(exc)
+        else:
+            self.outcome.set_result(None)
+
+
+async def test_safe_restart_runs_the_block_and_comes_back(ros: Bridge) -> None:
+    component = Restarting("happy", "sets")
+    await component.attach(ros)
+    assert await component.start()
+    assert await asyncio.wait_for(component.outcome, 30) is None
+    assert component.value == 42 and component.lifecycle_state == "active"
+    await component.detach()
+
+
+async def test_safe_restart_propagates_the_blocks_error_and_still_comes_back(ros: Bridge) -> None:
+    component = Restarting("raising", "raises")
+    await component.attach(ros)
+    assert await component.start()
+    error = await asyncio.wait_for(component.outcome, 30)
+    assert isinstance(error, ValueError) and component.lifecycle_state == "active"
+    await component.detach()
+
+
+async def test_safe_restart_that_cannot_restart_raises_and_reports_a_component_failure(ros: Bridge) -> None:
+    component = Restarting("stuck", "sets")
+    statuses = ros.create_node("status_reader").subscribe("/stuck/status", ComponentStatus, 10)
+    await component.attach(ros)
+
+    async def no_start() -> bool:
+        return True
+
+    start, component.start = component.start, no_start  # the original's test makes start a no-op
+    assert await start()
+    assert (await asyncio.wait_for(anext(statuses), 10)).status == ComponentStatus.STATUS_HEALTHY
+    error = await asyncio.wait_for(component.outcome, 30)
+    assert isinstance(error, RuntimeError) and "Error restarting the component" in str(error)
+    failure = await asyncio.wait_for(anext(statuses), 10)
+    assert failure.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL
+    assert list(failure.src_components) == ["stuck"]
+    await component.detach()
+
+
+def test_constructor_refuses_what_is_not_supported_yet() -> None:
+    with pytest.raises(NotImplementedError, match="fallbacks"):
+        BaseComponent("x", fallbacks=object())
+    with pytest.raises(NotImplementedError, match="action_server"):
+        BaseComponent("x", main_action_type="test_msgs/action/Fibonacci")
