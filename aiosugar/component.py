@@ -81,13 +81,12 @@ class BaseComponent:
         validate_node_name(component_name)
         if fallbacks is not None:
             raise NotImplementedError("component fallbacks are not supported yet")
-        if main_action_type is not None:
-            raise NotImplementedError("the action_server run type (main_action_type) is not supported yet")
         self.fallbacks = fallbacks
         self.main_srv_type = None if main_srv_type is None else resolve_type(main_srv_type, "srv")
-        #: the main service of the ``server`` run type: ``<name>/<snake_case of its type>``
-        self.main_srv_name = (None if self.main_srv_type is None
-                              else f"{component_name}/{_snake_case(self.main_srv_type.__name__)}")
+        self.main_action_type = None if main_action_type is None else resolve_type(main_action_type, "action")
+        #: the main service (``server``) and action (``action_server``): ``<name>/<snake_case of the type>``
+        self.main_srv_name = _main_name(component_name, self.main_srv_type)
+        self.main_action_name = _main_name(component_name, self.main_action_type)
         self.node_name = component_name
         self.inputs = _topics(inputs, "inputs")
         self.outputs = _topics(outputs, "outputs")
@@ -106,6 +105,7 @@ class BaseComponent:
         self._timer: LoopTimer | None = None
         self._executed_once = False
         self._main_service: Any = None
+        self._main_action: Any = None
         self._parameters: ConfigParameters | None = None
         self._status: Any = None
         self._transitions: set[asyncio.Task[bool]] = set()
@@ -209,6 +209,12 @@ class BaseComponent:
             if self.main_srv_type is None:
                 raise TypeError(f"component '{self.node_name}' has run_type 'server' but no main_srv_type")
             self._main_service = node.serve(self.main_srv_type, self.main_srv_name, self._on_main_request)
+        elif self.config.run_type == "action_server":
+            if self.main_action_type is None:
+                raise TypeError(f"component '{self.node_name}' has run_type 'action_server' but no "
+                                "main_action_type")
+            self._main_action = node.action_server(self.main_action_type, self.main_action_name,
+                                                   self.main_action_callback)
         self._publish_status(ComponentStatus.STATUS_HEALTHY, "Running - Healthy")
         return await _maybe_await(self.custom_on_activate())
 
@@ -230,6 +236,9 @@ class BaseComponent:
         if self._main_service is not None:
             self.node.unserve(self._main_service)
             self._main_service = None
+        if self._main_action is not None:
+            action_server, self._main_action = self._main_action, None
+            await action_server.close()
         if self._engine is not None:
             engine, self._engine = self._engine, None
             await engine.__aexit__(None, None, None)
@@ -281,6 +290,13 @@ class BaseComponent:
 
     def _execute_once(self) -> Any:
         """Run once, after the first ``_execution_step`` (``def`` or ``async def``)."""
+
+    def main_action_callback(self, goal_handle: Any) -> Any:
+        """Execute a goal of the main action (``action_server`` run type; ``def`` in a worker thread
+        or ``async def`` on the loop): publish feedback on ``goal_handle``, return the result. A new
+        goal aborts the one executing; a cancel request shows as ``goal_handle.is_cancel_requested``."""
+        raise NotImplementedError(f"component '{self.node_name}' has run_type 'action_server': override "
+                                  "main_action_callback(goal_handle)")
 
     def main_service_callback(self, request: Any, response: Any) -> Any:
         """Answer the main service of the ``server`` run type: fill and return ``response``."""
@@ -437,8 +453,10 @@ class BaseComponent:
         return await execute_method.answer(self, request)
 
 
-def _snake_case(name: str) -> str:
-    return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
+def _main_name(component: str, ros_type: type | None) -> str | None:
+    if ros_type is None:
+        return None
+    return f"{component}/{re.sub(r'(?<!^)(?=[A-Z])', '_', ros_type.__name__).lower()}"
 
 
 def _construct(cls: type[BaseComponent], args: tuple[Any, ...], kwargs: dict[str, Any]) -> BaseComponent:

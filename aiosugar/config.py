@@ -20,7 +20,7 @@ import yaml
 log = logging.getLogger("aiosugar.config")
 
 RUN_TYPES = ("timed", "event", "server", "action_server")
-_IMPLEMENTED_RUN_TYPES = ("timed", "event", "server")
+
 COMMON_SECTION = "/**"
 
 C = TypeVar("C", bound="ComponentConfig")
@@ -37,15 +37,14 @@ def _run_type(value: Any) -> str:
     run_type = str(value).lower()
     if run_type not in RUN_TYPES:
         raise ValueError(f"run_type must be one of {RUN_TYPES}, not {value!r}")
-    if run_type not in _IMPLEMENTED_RUN_TYPES:
-        raise NotImplementedError(f"run_type '{run_type}' is not implemented yet")
     return run_type
 
 
 @attrs.define(kw_only=True, on_setattr=[attrs.setters.convert, attrs.setters.validate])
 class ComponentConfig:
     """``loop_rate`` (Hz) of the ``timed`` step; ``run_type``: ``timed`` (``_execution_step`` at
-    ``loop_rate``), ``event`` (events only), ``server`` (the main service); ``wait_for_restart_time``
+    ``loop_rate``), ``event`` (events only), ``server`` (the main service), ``action_server`` (the
+    main action); ``wait_for_restart_time``
     (s) bounds the restart of ``safe_restart``."""
 
     loop_rate: float = attrs.field(default=100.0, validator=_in_range(1e-4, 1e9))

@@ -22,8 +22,7 @@ def test_validated_on_every_assignment() -> None:
     with pytest.raises(ValueError, match="run_type must be one of"):
         config.run_type = "sometimes"
     assert ComponentConfig(run_type="Server").run_type == "server"
-    with pytest.raises(NotImplementedError, match="action_server"):
-        ComponentConfig(run_type="action_server")
+    assert ComponentConfig(run_type="ACTION_SERVER").run_type == "action_server"
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json", ".toml"])

@@ -5,8 +5,10 @@ import asyncio
 import pytest
 from aiosugar_interfaces.msg import ComponentStatus
 from std_srvs.srv import SetBool
+from test_msgs.action import Fibonacci
 
 from aiosugar import BaseComponent, Bridge, ComponentConfig, Event, Launcher, Topic, actions
+from aiosugar.ros import GoalFailedError
 
 
 class Switch(BaseComponent):
@@ -134,5 +136,46 @@ async def test_safe_restart_that_cannot_restart_raises_and_reports_a_component_f
 def test_constructor_refuses_what_is_not_supported_yet() -> None:
     with pytest.raises(NotImplementedError, match="fallbacks"):
         BaseComponent("x", fallbacks=object())
-    with pytest.raises(NotImplementedError, match="action_server"):
-        BaseComponent("x", main_action_type="test_msgs/action/Fibonacci")
+
+
+class Counter(BaseComponent):
+    """An ``action_server`` component: ``counter/fibonacci``, one feedback per step."""
+
+    def __init__(self, step_time: float = 0.0) -> None:
+        super().__init__("counter", config=ComponentConfig(run_type="action_server"),
+                         main_action_type=Fibonacci)
+        self.step_time = step_time
+
+    async def main_action_callback(self, goal_handle) -> Fibonacci.Result:
+        sequence = [0, 1]
+        for _ in range(goal_handle.request.order - 1):
+            sequence.append(sequence[-1] + sequence[-2])
+            goal_handle.publish_feedback(Fibonacci.Feedback(sequence=sequence))
+            await asyncio.sleep(self.step_time)
+        return Fibonacci.Result(sequence=sequence)
+
+
+@pytest.mark.parametrize("multiprocessing", [False, True], ids=["in-process", "multiprocess"])
+async def test_action_server_run_type_executes_goals_on_the_loop(multiprocessing: bool) -> None:
+    counter = Counter()
+    assert counter.main_action_name == "counter/fibonacci"
+    launcher = Launcher()
+    launcher.add_pkg([counter], multiprocessing=multiprocessing)
+    async with launcher:
+        goal = actions.send_action_goal("counter/fibonacci", Fibonacci, Fibonacci.Goal(order=6), timeout=10)
+        result = await launcher.execute(goal)
+    assert list(result.sequence) == [0, 1, 1, 2, 3, 5, 8]
+
+
+async def test_a_new_goal_aborts_the_one_executing(ros: Bridge) -> None:
+    counter = Counter(step_time=0.5)
+    await counter.attach(ros)
+    assert await counter.start()
+    node = ros.create_node("goals")
+    client = node.action_client(Fibonacci, "/counter/fibonacci")
+    first = await node.send_goal(client, Fibonacci.Goal(order=20), timeout=10)
+    second = await node.send_goal(client, Fibonacci.Goal(order=2), timeout=10)
+    assert list((await second.result()).sequence) == [0, 1, 1]
+    with pytest.raises(GoalFailedError, match=r"(?i)aborted"):
+        await first.result()
+    await counter.detach()

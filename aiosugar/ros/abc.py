@@ -111,6 +111,10 @@ class RosNode(ABC):
     def action_client(self, action_type: Any, name: str) -> Any: ...
 
     @abstractmethod
+    def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> Any:
+        """Serve an action whose goals run ``execute(goal_handle)`` on the loop (``await server.close()``)."""
+
+    @abstractmethod
     async def send_goal(self, client: Any, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
         """Send ``goal``; returns once accepted, raises ``GoalRejectedError`` if refused."""
 

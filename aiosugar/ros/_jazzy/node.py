@@ -15,6 +15,7 @@ from ..abc import GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
 from ..timers import LoopTimer
 from ..types import resolve_type
 from . import goals, services
+from .action_server import LoopActionServer
 from .inbox import Inbox
 from .services import LoopService
 from .subscription import Subscription
@@ -93,6 +94,9 @@ class JazzyNode(RosNode):
 
     def action_client(self, action_type: Any, name: str) -> ActionClient:
         return ActionClient(self.rcl, resolve_type(action_type, "action"), name)
+
+    def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> LoopActionServer:
+        return LoopActionServer(self.rcl, resolve_type(action_type, "action"), name, execute, self._inbox)
 
     async def send_goal(self, client: Any, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
         return await goals.send_goal(client, goal, self._inbox, timeout)
