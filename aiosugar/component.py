@@ -19,7 +19,6 @@ from typing import Any
 
 import anyio
 import attrs
-from aiosugar_interfaces.msg import ComponentStatus
 from aiosugar_interfaces.srv import ExecuteMethod
 from rclpy.validate_node_name import validate_node_name
 
@@ -37,6 +36,7 @@ from .parameters import ConfigParameters
 from .ros.abc import RosBridge, Subscription
 from .ros.timers import LoopTimer
 from .ros.types import resolve_type
+from .status import Status, StatusPublisher
 from .topics import Topic
 
 log = logging.getLogger("aiosugar.component")
@@ -107,7 +107,8 @@ class BaseComponent:
         self._main_service: Any = None
         self._main_action: Any = None
         self._parameters: ConfigParameters | None = None
-        self._status: Any = None
+        self.health_status = Status(component_name)
+        self._health: StatusPublisher | None = None
         self._transitions: set[asyncio.Task[bool]] = set()
         self._lifecycle_lock = asyncio.Lock()
 
@@ -126,7 +127,7 @@ class BaseComponent:
             raise RuntimeError(f"component '{self.node_name}' is already attached")
         self._routed = list(routed)
         self.node = bridge.create_lifecycle_node(self.node_name, namespace, hooks=self)
-        self._status = self.node.publisher(f"{self.node_name}/status", ComponentStatus, 1)
+        self._health = StatusPublisher(self.node, self.health_status, self.config.status_rate)
         self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
         self._parameters = ConfigParameters(self, self.node)
         return self.node
@@ -140,8 +141,10 @@ class BaseComponent:
         await asyncio.gather(*self._transitions, return_exceptions=True)
         if self.lifecycle_state not in ("finalized", "unconfigured"):
             await self.node.shutdown()
+        if self._health is not None:
+            self._health.close()
         self.node.destroy()
-        self.node = self._status = self._parameters = None
+        self.node = self._health = self._parameters = None
         self._runs.fail_all(EngineStoppedError(f"component '{self.node_name}' was shut down"))
         self._runs = RunWaiters()
 
@@ -173,7 +176,9 @@ class BaseComponent:
             self.config = self.config.updated_from_file(self.config_file, self.node_name)
             if self._parameters is not None:
                 self._parameters.sync()
-        return await _maybe_await(self.custom_on_configure())
+        result = await _maybe_await(self.custom_on_configure())
+        self.health_status.set_healthy()
+        return result
 
     async def on_activate(self, previous: Any) -> bool | None:
         """Bring everything up; a failure (raised or returned) takes it all down again."""
@@ -188,6 +193,7 @@ class BaseComponent:
 
     async def on_error(self, _previous: Any) -> bool | None:
         await self._stop_running()
+        self.health_status.set_fail_component(msg="lifecycle transition failed")
         return True
 
     async def _activate(self) -> bool | None:
@@ -215,7 +221,7 @@ class BaseComponent:
                                 "main_action_type")
             self._main_action = node.action_server(self.main_action_type, self.main_action_name,
                                                    self.main_action_callback)
-        self._publish_status(ComponentStatus.STATUS_HEALTHY, "Running - Healthy")
+        self.health_status.set_healthy()
         return await _maybe_await(self.custom_on_activate())
 
     async def on_deactivate(self, _previous: Any) -> bool | None:
@@ -437,17 +443,12 @@ class BaseComponent:
                 async with asyncio.timeout(self.config.wait_for_restart_time):
                     await self.start()
             if self.lifecycle_state != "active":
-                self._publish_status(ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
-                                     "restart failed", src_components=[self.node_name])
+                self.health_status.set_fail_component(msg="restart failed")
                 raise RuntimeError(f"Error restarting the component '{self.node_name}': it is "
                                    f"{self.lifecycle_state} after safe_restart")
 
     async def _stop_and_clean(self) -> bool:
         return await self._stop() and (self.lifecycle_state != "inactive" or await self.node.cleanup())
-
-    def _publish_status(self, code: int, msg: str, **sources: list[str]) -> None:
-        if self._status is not None:
-            self._status.publish(ComponentStatus(status=code, msg=msg, **sources))
 
     async def _execute_method(self, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
         return await execute_method.answer(self, request)

@@ -44,12 +44,14 @@ def _run_type(value: Any) -> str:
 class ComponentConfig:
     """``loop_rate`` (Hz) of the ``timed`` step; ``run_type``: ``timed`` (``_execution_step`` at
     ``loop_rate``), ``event`` (events only), ``server`` (the main service), ``action_server`` (the
-    main action); ``wait_for_restart_time``
-    (s) bounds the restart of ``safe_restart``."""
+    main action); ``wait_for_restart_time`` (s) bounds the restart of ``safe_restart``;
+    ``status_rate`` (Hz) is the health status heartbeat."""
 
     loop_rate: float = attrs.field(default=100.0, validator=_in_range(1e-4, 1e9))
     run_type: str = attrs.field(default="timed", converter=_run_type)
     wait_for_restart_time: float = attrs.field(default=60.0, validator=_in_range(1e-3, 1e9))
+    #: heartbeat rate (Hz) of the health status (it is also published on every change)
+    status_rate: float = attrs.field(default=1.0, validator=_in_range(1e-3, 100.0))
 
     @classmethod
     def from_file(cls: type[C], path: str | Path, component_name: str) -> C:

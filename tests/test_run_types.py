@@ -124,12 +124,14 @@ async def test_safe_restart_that_cannot_restart_raises_and_reports_a_component_f
 
     start, component.start = component.start, no_start  # the original's test makes start a no-op
     assert await start()
-    assert (await asyncio.wait_for(anext(statuses), 10)).status == ComponentStatus.STATUS_HEALTHY
     error = await asyncio.wait_for(component.outcome, 30)
     assert isinstance(error, RuntimeError) and "Error restarting the component" in str(error)
-    failure = await asyncio.wait_for(anext(statuses), 10)
-    assert failure.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL
-    assert list(failure.src_components) == ["stuck"]
+    assert not component.health_status.is_healthy
+    async with asyncio.timeout(10):  # published at once (and by the heartbeat)
+        async for status in statuses:
+            if status.status == ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL:
+                break
+    assert list(status.src_components) == ["stuck"]
     await component.detach()
 
 
