@@ -108,17 +108,29 @@ def run_raw(executor_kind: str, job: Job) -> dict[str, Any]:
             return job.run(lambda: node.create_publisher(Float64, TOPIC, QOS))
 
 
-def run_threaded(job: Job) -> dict[str, Any]:
-    """(c) the original Sugarcoat design: MultiThreadedExecutor, dict blackboard, action pool."""
+def run_threaded(job: Job, output_topic: str | None = None) -> dict[str, Any]:
+    """(c) the original Sugarcoat design: MultiThreadedExecutor, dict blackboard, action pool.
+
+    With ``output_topic`` the action also publishes the message there (a publish_message action,
+    as the original Monitor runs it).
+    """
     blackboard: dict[str, dict[str, Any]] = {}
     pool = ThreadPoolExecutor(10)
+    output: list[Any] = []
+
+    def action(msg: Any) -> None:
+        job.receiver.on_msg(msg)  # latency is taken at action start
+        for publisher in output:
+            publisher.publish(msg)
 
     def on_message(topic: str, msg: Any) -> None:
         blackboard[topic] = {"msg": msg, "time": time.time(), "id": uuid.uuid4()}
         if blackboard[topic]["msg"] is not None:  # the event's (trivial) condition
-            pool.submit(job.receiver.on_msg, msg)  # latency is taken at action start
+            pool.submit(action, msg)
 
     with rclpy_node("multi") as (node, executor):
+        if output_topic is not None:
+            output.append(node.create_publisher(Float64, output_topic, QOS))
         for topic in job.topics:
             node.create_subscription(Float64, topic, lambda msg, t=topic: on_message(t, msg), QOS)
         try:

@@ -22,7 +22,7 @@ from std_msgs.msg import Float64
 from aiosugar import Action, Event, EventEngine, EventStats, Topic
 from aiosugar.ros import Bridge
 from benchmarks.measure import Plan, Receiver, cpu_seconds, latency_burst, latency_row, warm_up
-from benchmarks.publisher import RemotePublisher
+from benchmarks.publisher import Publisher, RemotePublisher
 from benchmarks.rosenv import QOS, TOPIC
 
 BRIDGE_TOPIC = f"{TOPIC}_bridge"
@@ -106,9 +106,14 @@ class Phase:
     topic: str
     #: given the burst's duration in seconds, a context manager entered around the burst
     around: Callable[[float], contextlib.AbstractContextManager[Any]] | None = None
+    #: where this arm's latencies arrive (None: the receiver the arms share)
+    receiver: Receiver | None = None
+    #: what publishes (None: a ``RemotePublisher`` on ``topic``, shared by the arms on that topic,
+    #: opened and closed here); a publisher given is the caller's to close
+    publisher: Publisher | None = None
 
 
-def alternating_latency(receiver: Receiver, plan: Plan, phases: dict[str, Phase],
+def alternating_latency(receiver: Receiver | None, plan: Plan, phases: dict[str, Phase],
                         rounds: int) -> dict[str, Any]:
     """Latency of each phase, measured in ``rounds`` alternating (ABBA) rounds so drift cancels.
 
@@ -116,12 +121,17 @@ def alternating_latency(receiver: Receiver, plan: Plan, phases: dict[str, Phase]
     topic from its own publisher process. Runs in a plain thread while the loop delivers.
     """
     per_round = plan.latency_samples // rounds
-    publishers: dict[str, RemotePublisher] = {}
+    opened: dict[str, RemotePublisher] = {}
     try:
         for phase in phases.values():
-            if phase.topic not in publishers:
-                publishers[phase.topic] = RemotePublisher(phase.topic)
-        warmup_lost = sum(warm_up(receiver, pub) for pub in publishers.values())
+            if phase.publisher is None and phase.topic not in opened:
+                opened[phase.topic] = RemotePublisher(phase.topic)
+        publishers = {label: phase.publisher or opened[phase.topic] for label, phase in phases.items()}
+        receivers = {label: phase.receiver or receiver for label, phase in phases.items()}
+        warmed: dict[int, int] = {}  # one warm-up per publisher
+        for label, publisher in publishers.items():
+            if id(publisher) not in warmed:
+                warmed[id(publisher)] = warm_up(receivers[label], publisher)
         samples: dict[str, list[float]] = {label: [] for label in phases}
         counts = {label: {"sent": 0, "lost": 0, "cpu": []} for label in phases}
         for index in range(rounds):
@@ -130,15 +140,15 @@ def alternating_latency(receiver: Receiver, plan: Plan, phases: dict[str, Phase]
                 phase = phases[label]
                 seconds = per_round / plan.latency_rate
                 with phase.around(seconds) if phase.around else contextlib.nullcontext():
-                    result, taken = latency_burst(receiver, publishers[phase.topic], plan, per_round)
+                    result, taken = latency_burst(receivers[label], publishers[label], plan, per_round)
                 samples[label] += taken
                 counts[label]["sent"] += result["sent"]
                 counts[label]["lost"] += result["lost"]
                 counts[label]["cpu"].append(result["cpu_pct"])
     finally:
-        for pub in publishers.values():
+        for pub in opened.values():
             pub.close()
-    return {"warmup_lost": warmup_lost, "rounds": rounds,
+    return {"warmup_lost": sum(warmed.values()), "rounds": rounds,
             **{label: latency_row(samples[label], plan, counts[label]["sent"], counts[label]["lost"],
                                   round(statistics.mean(counts[label]["cpu"]), 1)) for label in phases}}
 

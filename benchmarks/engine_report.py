@@ -8,7 +8,7 @@ from benchmarks.engine_cases import SCALING_EVENTS
 from benchmarks.report import Results, check_bars, fmt, fmt_bar, ratio, table
 
 
-def _get(results: Results, case_id: str, *path: str) -> Any:
+def get_path(results: Results, case_id: str, *path: str) -> Any:
     value: Any = results.get(case_id, {})
     for key in path:
         value = value.get(key) if isinstance(value, dict) else None
@@ -17,16 +17,16 @@ def _get(results: Results, case_id: str, *path: str) -> Any:
 
 def engine_bars(results: Results) -> dict[str, Any]:
     """The four bars of the engine suite (and the figures they compare)."""
-    bridge_p50 = _get(results, "engine-overhead", "bridge", "p50_us")
-    engine_p50 = _get(results, "engine-overhead", "engine", "p50_us")
-    uv_bridge_p50 = _get(results, "engine-overhead-uvloop", "bridge", "p50_us")
-    uv_engine_p50 = _get(results, "engine-overhead-uvloop", "engine", "p50_us")
-    one = _get(results, "engine-scaling", "configs", "false-1", "us_per_msg")
-    others = _get(results, "engine-scaling", "configs", "false-1+other-1000", "us_per_msg")
-    r2 = _get(results, "engine-scaling", "fits", "false", "r2")
-    lost = _get(results, "engine-sustained", "lost")
-    idle_p99 = _get(results, "engine-isolation", "idle", "p99_us")
-    blocking_p99 = _get(results, "engine-isolation", "blocking", "p99_us")
+    bridge_p50 = get_path(results, "engine-overhead", "bridge", "p50_us")
+    engine_p50 = get_path(results, "engine-overhead", "engine", "p50_us")
+    uv_bridge_p50 = get_path(results, "engine-overhead-uvloop", "bridge", "p50_us")
+    uv_engine_p50 = get_path(results, "engine-overhead-uvloop", "engine", "p50_us")
+    one = get_path(results, "engine-scaling", "configs", "false-1", "us_per_msg")
+    others = get_path(results, "engine-scaling", "configs", "false-1+other-1000", "us_per_msg")
+    r2 = get_path(results, "engine-scaling", "fits", "false", "r2")
+    lost = get_path(results, "engine-sustained", "lost")
+    idle_p99 = get_path(results, "engine-isolation", "idle", "p99_us")
+    blocking_p99 = get_path(results, "engine-isolation", "blocking", "p99_us")
     return {"bars": check_bars([
         ("engine p50 / bridge-alone p50, cross-process (<= 1.5)", ratio(engine_p50, bridge_p50),
          lambda v: v <= 1.5),
@@ -42,13 +42,13 @@ def engine_bars(results: Results) -> dict[str, Any]:
     ])}
 
 
-def _latency_rows(result: dict[str, Any], labels: dict[str, str]) -> list[list[str]]:
+def latency_rows(result: dict[str, Any], labels: dict[str, str]) -> list[list[str]]:
     return [[name, fmt(row["p50_us"]), fmt(row["p99_us"]), fmt(row["max_us"]), fmt(row["samples"]),
              f"{row['lost']}/{row['sent']}", fmt(row["cpu_pct"], 1)]
             for label, name in labels.items() if (row := result.get(label))]
 
 
-def _errors(results: Results) -> list[str]:
+def error_lines(results: Results) -> list[str]:
     return [f"- {case_id}: ERROR: {result['error'][-300:]}" for case_id, result in results.items()
             if "error" in result]
 
@@ -56,7 +56,7 @@ def _errors(results: Results) -> list[str]:
 def render_engine(results: Results, bars: dict[str, Any]) -> str:
     """Markdown: latency comparisons, the scaling table and fit, the sustained run, the bars."""
     lines: list[str] = []
-    if errors := _errors(results):
+    if errors := error_lines(results):
         lines += ["## Errors", "", *errors, ""]
     latency_header = ["arm", "p50 µs", "p99 µs", "max µs", "samples", "lost", "CPU %"]
     overhead = results.get("engine-overhead", {})
@@ -64,11 +64,11 @@ def render_engine(results: Results, bars: dict[str, Any]) -> str:
     lines += ["## (1) Publish → action start, cross-process, 500 Hz, alternating rounds", ""]
     arms = {"bridge": "bridge alone (loop-side handler)", "engine": "engine: 1 event → async action",
             "task": "reference: handler → asyncio.create_task(async action)"}
-    lines += table(latency_header, _latency_rows(overhead, arms))
+    lines += table(latency_header, latency_rows(overhead, arms))
     lines += ["", "Same, under uvloop:", ""]
-    lines += table(latency_header, _latency_rows(results.get("engine-overhead-uvloop", {}), arms))
+    lines += table(latency_header, latency_rows(results.get("engine-overhead-uvloop", {}), arms))
     lines += ["", "## (2) Engine cost per message against events on the topic (in-process)", ""]
-    configs = _get(results, "engine-scaling", "configs") or {}
+    configs = get_path(results, "engine-scaling", "configs") or {}
     rows = []
     for n in SCALING_EVENTS:
         false, true = configs.get(f"false-{n}", {}), configs.get(f"true-{n}", {})
@@ -80,7 +80,7 @@ def render_engine(results: Results, bars: dict[str, Any]) -> str:
                      fmt(configs.get(label, {}).get("messages"))])
     lines += table(["events on topic", "µs/msg, conditions False", "µs/msg, all fire (runs included)",
                     "messages"], rows)
-    fits = _get(results, "engine-scaling", "fits") or {}
+    fits = get_path(results, "engine-scaling", "fits") or {}
     for kind, name in (("false", "False conditions"), ("true", "all fire")):
         if fit := fits.get(kind):
             lines.append(f"\nLinear fit, {name}: {fit['intercept_us']:.2f} µs + "
@@ -95,7 +95,7 @@ def render_engine(results: Results, bars: dict[str, Any]) -> str:
                          fmt(sustained["triggers"]), fmt(sustained["runs"]), fmt(sustained["completed"]),
                          fmt(sustained["lost"]), fmt(sustained["cpu_pct"], 1), fmt(sustained["drain_s"], 2)]])
     lines += ["", "## (4) Event B latency (async action, 500 Hz) while event A's sync action blocks", ""]
-    lines += table(latency_header, _latency_rows(isolation, {
+    lines += table(latency_header, latency_rows(isolation, {
         "idle": "B, A not firing", "blocking": "B, A fires every 0.5 s → time.sleep(1) in a thread"}))
     if "blocking_runs" in isolation:
         lines.append(f"\nA: {isolation['blocking_published']} published, {isolation['blocking_triggers']} "

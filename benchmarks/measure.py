@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from benchmarks.publisher import LocalPublisher, Publisher, RemotePublisher
+from benchmarks.publisher import CLOCKS, LocalPublisher, Publisher, RemotePublisher
 from benchmarks.rosenv import TOPIC
 from benchmarks.stats import latency_summary
 
@@ -33,10 +33,29 @@ class Plan:
     #: engine suite: messages fed per configuration and repetitions of the in-process timing
     feed_evaluations: int = 50_000
     feed_repeats: int = 3
+    #: launch suite: messages per flow at ``flow_rate`` (modest: latency, not queueing), the
+    #: threaded baseline's share, callable-event triggers at ``pulse_rate``, bringup repetitions,
+    #: the idle window and the bare processes compared with
+    flow_samples: int = 3000
+    flow_rate: float = 200.0
+    threaded_samples: int = 1000
+    pulse_triggers: int = 500
+    pulse_rate: float = 50.0
+    bringup_repeats: int = 5
+    bringup_components: int = 10
+    launch_idle_seconds: float = 10.0
+    bare_processes: int = 5
 
     def quick(self) -> Plan:
         return replace(self, latency_samples=500, step_seconds=0.5, idle_seconds=1.5, sustained_seconds=2.0,
-                       feed_evaluations=20_000, feed_repeats=2)
+                       feed_evaluations=20_000, feed_repeats=2, flow_samples=600, threaded_samples=300,
+                       pulse_triggers=100, bringup_repeats=2, launch_idle_seconds=3.0, bare_processes=2)
+
+    def flows(self, samples: int | None = None, rate: float | None = None) -> Plan:
+        """Latency only (no throughput steps): ``samples`` (default ``flow_samples``) at ``rate``
+        (default ``flow_rate``)."""
+        return replace(self, latency_samples=samples or self.flow_samples,
+                       latency_rate=rate or self.flow_rate, steps=())
 
     def with_low_steps(self) -> Plan:
         """For a design that cannot keep up with 500 Hz: start the steps at 100 msg/s."""
@@ -44,17 +63,20 @@ class Plan:
 
 
 class Receiver:
-    """Records the publish→callback latency of every message its ``on_msg`` is given."""
+    """Records the publish→callback latency of every message its ``on_msg`` is given; messages
+    are stamped with ``publisher.CLOCKS[clock]`` (``time.monotonic()`` by default)."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock: str = "monotonic") -> None:
         self.latencies: list[float] = []
+        self.clock = clock
+        self._now = CLOCKS[clock]
 
     def on_msg(self, msg: Any) -> None:
         self.record(msg.data)
 
     def record(self, stamp: float) -> None:
-        """The latency of a message stamped ``stamp`` (``time.monotonic()`` at publish), now."""
-        self.latencies.append(time.monotonic() - stamp)  # list.append: safe from any thread
+        """The latency of a message stamped ``stamp`` (the clock's time at publish), now."""
+        self.latencies.append(self._now() - stamp)  # list.append: safe from any thread
 
     def take(self) -> list[float]:
         """The latencies recorded so far; start a new record."""
@@ -96,7 +118,8 @@ class Job:
         if self.idle:
             return {"idle_cpu_pct": idle_cpu_percent(self.plan.idle_seconds),
                     "subscriptions": len(self.topics)}
-        publisher = RemotePublisher() if self.cross else LocalPublisher(make_local_publisher())
+        publisher = (RemotePublisher(clock=self.receiver.clock) if self.cross
+                     else LocalPublisher(make_local_publisher()))
         try:
             return measure(self.receiver, publisher, self.plan)
         finally:

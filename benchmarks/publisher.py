@@ -1,15 +1,19 @@
 """The publishing side: paced publishing from this process, or from a child process.
 
-As a program (``python -m benchmarks.publisher [TOPIC]``) it publishes on ``TOPIC`` (default
-``rosenv.TOPIC``) once a subscriber matched, then obeys lines ``RATE COUNT`` on stdin, answering
-``SENT ELAPSED`` on stdout.
+As a program (``python -m benchmarks.publisher [TOPIC] [--clock wall] [--stamps]``) it publishes
+on ``TOPIC`` (default ``rosenv.TOPIC``) once a subscriber matched, then obeys lines ``RATE COUNT``
+on stdin, answering ``SENT ELAPSED`` on stdout (followed by every stamp sent with ``--stamps``).
+Messages are stamped with ``time.monotonic()``, or ``time.time()`` with ``--clock wall`` (to
+compare with the wall-clock stamps of action traces).
 """
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 import time
+from collections.abc import Callable, MutableSequence
 from typing import Any, Protocol
 
 import rclpy
@@ -18,6 +22,8 @@ from std_msgs.msg import Float64
 from benchmarks.rosenv import QOS, REPO, TOPIC
 
 MATCH_TIMEOUT_S = 15.0
+#: what a stamp is read from, by name
+CLOCKS: dict[str, Callable[[], float]] = {"monotonic": time.monotonic, "wall": time.time}
 
 
 class Publisher(Protocol):
@@ -26,15 +32,20 @@ class Publisher(Protocol):
         ...
 
 
-def publish_paced(pub: Any, rate: float, count: int) -> tuple[int, float]:
-    """Publish messages stamped with ``time.monotonic()``, catching up in batches when late."""
+def publish_paced(pub: Any, rate: float, count: int, clock: str = "monotonic",
+                  stamps: MutableSequence[float] | None = None) -> tuple[int, float]:
+    """Publish messages stamped with ``CLOCKS[clock]()``, catching up in batches when late; each
+    stamp is appended to ``stamps`` when given."""
     msg = Float64()
+    stamp = CLOCKS[clock]
     sent, start = 0, time.monotonic()
     while sent < count:
         due = min(count, int((time.monotonic() - start) * rate) + 1)
         while sent < due:
-            msg.data = time.monotonic()  # a float: ints passed to Float64 are corrupted
+            msg.data = stamp()  # a float: ints passed to Float64 are corrupted
             pub.publish(msg)
+            if stamps is not None:
+                stamps.append(msg.data)
             sent += 1
         delay = start + sent / rate - time.monotonic()
         if sent < count and delay > 0:
@@ -66,11 +77,18 @@ class LocalPublisher:
 
 
 class RemotePublisher:
-    """This module run in a child process (the cross-process cases), driven over stdin/stdout."""
+    """This module run in a child process (the cross-process cases), driven over stdin/stdout.
 
-    def __init__(self, topic: str = TOPIC) -> None:
-        self._proc = subprocess.Popen([sys.executable, "-m", "benchmarks.publisher", topic], cwd=REPO,
-                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    With ``stamps`` (a list or deque), the stamps of every message sent are appended to it.
+    """
+
+    def __init__(self, topic: str = TOPIC, clock: str = "monotonic",
+                 stamps: MutableSequence[float] | None = None) -> None:
+        command = [sys.executable, "-m", "benchmarks.publisher", topic, "--clock", clock,
+                   *(["--stamps"] if stamps is not None else [])]
+        self.stamps = stamps
+        self._proc = subprocess.Popen(command, cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      text=True)
         if self._readline() != "ready":  # the child gives up after MATCH_TIMEOUT_S
             self.close()
             raise RuntimeError("the publisher process found no subscriber")
@@ -79,7 +97,9 @@ class RemotePublisher:
         assert self._proc.stdin is not None
         self._proc.stdin.write(f"{rate} {count}\n")
         self._proc.stdin.flush()
-        sent, elapsed = self._readline().split()
+        sent, elapsed, *stamps = self._readline().split()
+        if self.stamps is not None:
+            self.stamps += map(float, stamps)
         return int(sent), float(elapsed)
 
     def close(self) -> None:
@@ -98,17 +118,22 @@ class RemotePublisher:
 
 
 def main() -> None:
-    topic = sys.argv[1] if len(sys.argv) > 1 else TOPIC
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("topic", nargs="?", default=TOPIC)
+    parser.add_argument("--clock", choices=CLOCKS, default="monotonic")
+    parser.add_argument("--stamps", action="store_true", help="answer every stamp sent too")
+    args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("bench_publisher")
     try:
-        pub = node.create_publisher(Float64, topic, QOS)
-        wait_for_match(pub, topic)
+        pub = node.create_publisher(Float64, args.topic, QOS)
+        wait_for_match(pub, args.topic)
         print("ready", flush=True)
         for line in sys.stdin:
             rate, count = line.split()
-            sent, elapsed = publish_paced(pub, float(rate), int(count))
-            print(sent, elapsed, flush=True)
+            stamps: list[float] | None = [] if args.stamps else None
+            sent, elapsed = publish_paced(pub, float(rate), int(count), args.clock, stamps)
+            print(sent, elapsed, *(repr(stamp) for stamp in stamps or ()), flush=True)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

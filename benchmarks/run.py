@@ -1,7 +1,7 @@
 """Run every case of a suite in its own process, then print the table and write the JSON results.
 
-``python -m benchmarks [bridge|engine] [--quick] [--out PATH]`` (or ``--suite engine``; the bridge
-suite by default) or ``python benchmarks/run.py`` from the repo root.
+``python -m benchmarks [bridge|engine|launch] [--quick] [--out PATH]`` (or ``--suite engine``; the
+bridge suite by default) or ``python benchmarks/run.py`` from the repo root.
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ from aiosugar.ros.domain import claim_domain
 from benchmarks.cases import CASES
 from benchmarks.engine_cases import ENGINE_CASES
 from benchmarks.engine_report import engine_bars, render_engine
+from benchmarks.launch_cases import LAUNCH_CASES
+from benchmarks.launch_report import launch_bars, render_launch
 from benchmarks.report import all_bars, render
 from benchmarks.rosenv import REPO
 from benchmarks.worker import RESULT_PREFIX
@@ -44,7 +46,8 @@ class Suite:
 
 
 SUITES = {"bridge": Suite(CASES, RESULTS / "bridge.json", all_bars, render),
-          "engine": Suite(ENGINE_CASES, RESULTS / "engine.json", engine_bars, render_engine)}
+          "engine": Suite(ENGINE_CASES, RESULTS / "engine.json", engine_bars, render_engine),
+          "launch": Suite(LAUNCH_CASES, RESULTS / "launch.json", launch_bars, render_launch)}
 
 
 def run_case(case_id: str, env: dict[str, str], quick: bool) -> dict[str, Any]:
@@ -73,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     out: Path = args.out or suite.out
     started = time.monotonic()
     results: dict[str, dict[str, Any]] = {}
+    loads: dict[str, float] = {}
     claim = claim_domain()
     domain_id = claim.domain_id
     env = {**os.environ, **claim.env()}
@@ -81,8 +85,9 @@ def main(argv: list[str] | None = None) -> int:
             case_start = time.monotonic()
             results[case_id] = run_case(case_id, env, args.quick)
             status = "ERROR" if "error" in results[case_id] else "ok"
-            print(f"[{index}/{len(suite.cases)}] {case_id}: {status} ({time.monotonic() - case_start:.1f} s)",
-                  file=sys.stderr, flush=True)
+            loads[case_id] = os.getloadavg()[0]  # the machine is shared: how busy it was
+            print(f"[{index}/{len(suite.cases)}] {case_id}: {status} ({time.monotonic() - case_start:.1f} s, "
+                  f"load {loads[case_id]:.2f})", file=sys.stderr, flush=True)
     finally:
         claim.release()
     bars = suite.bars(results)
@@ -91,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nTotal run time: {elapsed:.0f} s (ROS_DOMAIN_ID={domain_id})")
     meta = {"suite": suite_name, "quick": args.quick, "domain_id": domain_id,
             "run_seconds": round(elapsed, 1), "python": platform.python_version(),
-            "machine": platform.machine(), "when": time.time()}
+            "machine": platform.machine(), "when": time.time(), "load_1min_after_case": loads}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"meta": meta, "cases": results, "bars": bars}, indent=2) + "\n")
     print(f"Results written to {out}")

@@ -7,6 +7,7 @@ import json
 
 from benchmarks.cases import CASES
 from benchmarks.engine_cases import ENGINE_CASES
+from benchmarks.launch_cases import LAUNCH_CASES
 from benchmarks.measure import Plan
 
 #: prefix of the result line on stdout (rclpy may print other lines)
@@ -15,7 +16,7 @@ RESULT_PREFIX = "BENCH-RESULT "
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    cases = {**CASES, **ENGINE_CASES}
+    cases = {**CASES, **ENGINE_CASES, **LAUNCH_CASES}
     parser.add_argument("case", choices=sorted(cases))
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
