@@ -13,10 +13,22 @@ from collections.abc import Iterable
 from pathlib import Path
 
 SHM_DIR = "/dev/shm"
+_PREFIX = "fastrtps_"
 
 
 def files_of(pid: int) -> set[str]:
-    """The ``/dev/shm`` files process ``pid`` maps or holds open (empty if it is gone)."""
+    """The Fast DDS ``/dev/shm`` files process ``pid`` maps or holds open (empty if it is gone),
+    with the lock and mutex files of each port it uses (a port's named mutex is opened only
+    while in use, so it rarely shows in a snapshot)."""
+    found = {path for path in _mapped_or_open(pid) if os.path.basename(path).startswith(_PREFIX)}
+    for path in list(found):
+        name = os.path.basename(path)
+        if name.startswith(_PREFIX + "port") and not name.endswith("_el"):
+            found |= {f"{path}_el", os.path.join(SHM_DIR, f"sem.{name}_mutex")}
+    return found
+
+
+def _mapped_or_open(pid: int) -> set[str]:
     found: set[str] = set()
     proc = Path(f"/proc/{pid}")
     try:
@@ -38,13 +50,19 @@ def files_of(pid: int) -> set[str]:
 
 
 def orphans(paths: Iterable[str]) -> set[str]:
-    """Those of ``paths`` that exist and that no live process maps or holds open."""
+    """Those of ``paths`` that exist and that no live process maps or holds open (a port's lock
+    and mutex files count as used while the port file is)."""
     candidates = {path for path in paths if os.path.exists(path)}
+    in_use: set[str] = set()
     for pid in (int(entry) for entry in os.listdir("/proc") if entry.isdigit()):
-        if not candidates:
-            break
-        candidates -= files_of(pid)
-    return candidates
+        in_use |= _mapped_or_open(pid)
+    return {path for path in candidates if path not in in_use and _port_file(path) not in in_use}
+
+
+def _port_file(path: str) -> str:
+    """The port file a lock or mutex file belongs to (the path itself otherwise)."""
+    name = os.path.basename(path).removeprefix("sem.").removesuffix("_mutex").removesuffix("_el")
+    return os.path.join(SHM_DIR, name)
 
 
 def remove_orphans(paths: Iterable[str]) -> list[str]:

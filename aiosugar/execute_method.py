@@ -48,7 +48,8 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
         if inspect.iscoroutinefunction(method):
             result = await method(**kwargs)
         else:
-            result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs))
+            result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs),
+                                                    abandon_on_cancel=True)
     except Exception as exc:
         log.warning("%s: execute_method '%s' raised %r", component.node_name, request.name, exc)
         response.error_msg = f"'{request.name}' raised {type(exc).__name__}: {exc}"

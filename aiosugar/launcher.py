@@ -10,15 +10,19 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import functools
 import logging
+import os
 import signal
 from collections.abc import Awaitable, Iterable, Sequence
 from typing import Any
 
+import anyio
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from . import execute_method, spec
+from . import _shm, execute_method, spec
 from ._log import LOG_LEVELS, set_node_log_level
+from ._numbers import is_positive_finite
 from .action import Action
 from .actions import ShutdownAction
 from .component import BaseComponent
@@ -26,9 +30,10 @@ from .errors import EngineStoppedError, ProcessExitedError
 from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
+from .processes import PROCESS_GIVEUP, ComponentProcesses
+from .respawn import RespawnPolicy
 from .ros import Bridge
 from .routing import MONITOR_NODE, Route, RoutingPlan, component_of, lifecycle_target, route
-from .supervisor import ComponentProcess
 from .topics import resolve_name
 from .traces import RemoteRuns
 
@@ -39,6 +44,9 @@ PROCESS_GRACE_S = 10.0
 
 
 class Launcher:
+    #: a component process given up on (see ``on_process_fail``): a ``ComponentStatus`` naming it
+    PROCESS_GIVEUP = PROCESS_GIVEUP
+
     """``async with launcher:`` starts the bridge and the Monitor, starts the components (attached
     here, or each in a process of its own), configures and activates those to activate
     (concurrently, within ``activation_timeout`` seconds, default 60), and on exit shuts every
@@ -58,7 +66,9 @@ class Launcher:
         self._log_levels: dict[str, str] = {}
         self._bridge: Bridge | None = None
         self._monitor: Monitor | None = None
-        self._processes: dict[str, ComponentProcess] = {}
+        self._processes = ComponentProcesses({})
+        self._respawn_policy: RespawnPolicy | None = None
+        self._liveness_timeout: float | None = None
         self._remote_runs: dict[str, RemoteRuns] = {}
         self._execute_clients: dict[str, Any] = {}
         #: callable event id → its events on the component side of bridges
@@ -112,6 +122,20 @@ class Launcher:
         """Who watches which event and runs which action (raises for what cannot be routed)."""
         return route(self._events_actions, self._components)
 
+    def on_process_fail(self, max_retries: int = 3, backoff: float = 0.5, stable_period: float = 30.0,
+                        liveness_timeout: float | None = 5.0) -> None:
+        """Respawn component processes that exit non-zero or are killed by a signal: after
+        ``backoff``, then twice as long each time, at most ``max_retries`` times in a row (the
+        budget comes back after ``stable_period`` s of running); configured and activated again
+        if they were active, with their routed events. A process whose heartbeat stops for
+        ``liveness_timeout`` s (hung, stopped) is killed and respawned the same way. A process
+        given up on is reported on ``Launcher.PROCESS_GIVEUP`` (write an event on it)."""
+        if liveness_timeout is not None and not is_positive_finite(liveness_timeout):
+            raise ValueError(f"liveness_timeout must be a positive number of seconds or None, "
+                             f"not {liveness_timeout!r}")
+        self._respawn_policy = RespawnPolicy(max_retries, backoff, stable_period)
+        self._liveness_timeout = liveness_timeout
+
     @property
     def monitor(self) -> Monitor | None:
         """The Monitor while the launcher runs (its ``node`` is the recipe's node in the main process)."""
@@ -128,21 +152,24 @@ class Launcher:
                      component, routed[component.node_name], self.namespace,
                      self._log_levels.get(component.node_name)))
                  for component in self._components if component.node_name in self._in_child}
-        self._processes = {name: ComponentProcess(name, encoded) for name, encoded in specs.items()}
+        self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
+                                             self.activation_timeout)
         bridge = self._bridge = Bridge()
         await bridge.start()
         try:
             self._monitor = Monitor(bridge, self._bound(plan), self.namespace)
             self._watch_remote_runs(routed)
+            self._processes.supervise(self._monitor.node, self.namespace)
             try:
                 async with asyncio.timeout(self.activation_timeout), asyncio.TaskGroup() as group:
-                    for process in self._processes.values():
-                        group.create_task(process.spawn())
+                    for name in self._processes:
+                        group.create_task(self._processes.spawn(name))
                     for component in self._components:
                         if component.node_name not in self._in_child:
                             group.create_task(self._attach(component, routed[component.node_name]))
             except TimeoutError:
-                late = [name for name, p in self._processes.items() if p.lifecycle_state == "spawning"]
+                late = [name for name in self._processes
+                        if self._processes[name].lifecycle_state == "spawning"]
                 raise TimeoutError(f"component processes not started within {self.activation_timeout} s: "
                                    f"{', '.join(late)}") from None
             await self._monitor.__aenter__()
@@ -179,8 +206,8 @@ class Launcher:
         if target is None or target[0] not in self._processes:
             return action
         name, transition = target
-        return Action(getattr(self._processes[name], transition), args=action.args, kwargs=action.kwargs,
-                      timeout=action.timeout, name=action.name)
+        return Action(functools.partial(self._processes.lifecycle, name, transition), args=action.args,
+                      kwargs=action.kwargs, timeout=action.timeout, name=action.name)
 
     def _watch_remote_runs(self, routed: dict[str, list[tuple[Event, list[Action]]]]) -> None:
         """Trace subscriptions and ``execute_method`` clients for each process, made before it
@@ -232,16 +259,24 @@ class Launcher:
             self._remote_runs.clear()
             self._execute_clients.clear()
             local = [c for c in self._components if c.node_name not in self._processes]
-            stops: list[tuple[str, Awaitable[Any]]] = [(c.node_name, c.detach()) for c in local]
-            stops += [(name, process.close(PROCESS_GRACE_S)) for name, process in self._processes.items()]
-            results = await asyncio.gather(*(stop for _, stop in stops), return_exceptions=True)
-            for (name, _), result in zip(stops, results, strict=True):
+            detached, closed = await asyncio.gather(
+                asyncio.gather(*(c.detach() for c in local), return_exceptions=True),
+                self._processes.aclose(PROCESS_GRACE_S))
+            results = {**dict(zip((c.node_name for c in local), detached, strict=True)), **closed}
+            for name, result in results.items():
                 if isinstance(result, BaseException):
                     log.error("component '%s' did not shut down cleanly: %r", name, result)
-            self._processes = {}
+            leftovers, self._processes = self._processes.leftovers, ComponentProcesses({})
+            if leftovers:
+                # a killed child never released the ports it used, so their owners (this process
+                # among them) cannot delete them on close: sweep what we mapped once we are closed
+                leftovers |= await anyio.to_thread.run_sync(_shm.files_of, os.getpid())
             if self._bridge is not None:
                 bridge, self._bridge = self._bridge, None
                 await bridge.aclose()
+            if leftovers:
+                removed = await anyio.to_thread.run_sync(_shm.remove_orphans, leftovers)
+                log.info("removed %d shared-memory file(s) left by killed component processes", len(removed))
 
     def _waits(self, event: Event, timeout: float | None, owner: str | None) -> list[Awaitable[EventRun]]:
         """A wait for the next run of ``event``'s actions at each running owner (or just ``owner``),
@@ -309,8 +344,7 @@ class Launcher:
         request = execute_method.request_for(action)
         node = self._monitor.node
         call = asyncio.ensure_future(node.call(self._execute_clients[name], request, timeout=timeout))
-        process = self._processes[name]
-        exited = asyncio.ensure_future(process.exited())
+        exited = asyncio.ensure_future(self._processes[name].exited())
         try:
             await asyncio.wait({call, exited}, return_when=asyncio.FIRST_COMPLETED)
         finally:

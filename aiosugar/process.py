@@ -17,6 +17,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 from typing import Any
 
 from . import _control, spec
@@ -41,7 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         runner = asyncio.Runner()
     with runner:
-        return runner.run(_serve(process_spec, args.control_fd))
+        code = runner.run(_serve(process_spec, args.control_fd))
+    hung = [thread.name for thread in threading.enumerate()
+            if thread is not threading.main_thread() and not thread.daemon and thread.is_alive()]
+    if hung:  # sync actions still running: ROS is closed already, do not wait for them
+        log.warning("exiting with %d thread(s) still running: %s", len(hung), ", ".join(hung))
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:

@@ -16,6 +16,7 @@ import logging
 import os
 import signal
 import sys
+from collections.abc import Callable
 from typing import Any, TextIO
 
 import anyio
@@ -32,10 +33,15 @@ _TAIL_LINES = 30
 class ComponentProcess:
     """One component process (``name``), started from an encoded spec (``aiosugar.spec``)."""
 
-    def __init__(self, name: str, spec: bytes, output: TextIO | None = None) -> None:
+    def __init__(self, name: str, spec: bytes, output: TextIO | None = None,
+                 on_exit: Callable[[ComponentProcess], None] | None = None) -> None:
         self.name = name
-        self._spec = spec
+        self.spec = spec
         self._output = output
+        #: called (on the loop) when the process ends without having been asked to
+        self.on_exit = on_exit
+        #: the last lifecycle state the child reported before it ended
+        self.last_state = "spawning"
         self._proc: asyncio.subprocess.Process | None = None
         self._state = "spawning"
         self._attached = asyncio.Event()
@@ -44,6 +50,8 @@ class ComponentProcess:
         self._tasks: list[asyncio.Task[None]] = []
         self._tail: collections.deque[str] = collections.deque(maxlen=_TAIL_LINES)
         self._shm: set[str] = set()
+        #: shared-memory files of this (killed) process that others still mapped when it was reaped
+        self.leftovers: set[str] = set()
         self._closing = False
         self.returncode: int | None = None
 
@@ -76,7 +84,7 @@ class ComponentProcess:
         finally:
             os.close(control_write)
         assert self._proc.stdin is not None
-        self._proc.stdin.write(self._spec)
+        self._proc.stdin.write(self.spec)
         reader = await _control.reader(control_read)
         exited = asyncio.ensure_future(self._watch_exit())
         self._tasks = [asyncio.ensure_future(self._pump_output()),
@@ -147,6 +155,7 @@ class ComponentProcess:
             if removed:
                 log.info("component '%s' was killed: removed %d shared-memory file(s)", self.name,
                          len(removed))
+            self.leftovers = self._shm - set(removed)
         return code
 
     async def _pump_output(self) -> None:
@@ -167,7 +176,7 @@ class ComponentProcess:
                 log.error("component '%s': unreadable control line %r: %s", self.name, raw[:200], exc)
                 continue
             if "state" in message:
-                self._state = str(message["state"])
+                self._state = self.last_state = str(message["state"])
                 self._attached.set()
             elif "reply" in message:
                 future = self._pending.get(message["reply"])
@@ -183,17 +192,33 @@ class ComponentProcess:
         self.returncode = await self._proc.wait()
         await asyncio.gather(*self._tasks[:2], return_exceptions=True)  # its last output and replies
         self._state = "exited"
-        if not self._closing:
-            log.error("%s", self._exit_text("unexpectedly"))
         error = ProcessExitedError(self._exit_text("during the command"))
         for future in self._pending.values():
             if not future.done():
                 future.set_exception(error)
+        if not self._closing:
+            log.error("%s", self._exit_text("unexpectedly"))
+            if self.on_exit is not None:
+                self.on_exit(self)
+
+    @property
+    def how_it_ended(self) -> str:
+        """``exited with code N`` or ``was killed by SIGNAME`` (or ``is running``)."""
+        code = self.returncode
+        if code is None:
+            return "is running"
+        return f"was killed by {signal.Signals(-code).name}" if code < 0 else f"exited with code {code}"
+
+    async def kill(self) -> None:
+        """SIGKILL it now (a hung process): its end is then handled as any unexpected exit."""
+        if self._proc is None or self._proc.returncode is not None:
+            return
+        self._shm |= await anyio.to_thread.run_sync(_shm.files_of, self._proc.pid)
+        with contextlib.suppress(ProcessLookupError):
+            self._proc.kill()
 
     def _exit_text(self, when: str) -> str:
-        code = self.returncode if self._proc is None else self._proc.returncode
-        how = (f"was killed by {signal.Signals(-code).name}" if code is not None and code < 0
-               else f"exited with code {code}")
+        how = self.how_it_ended
         tail = "\n".join(self._tail)
         return f"component '{self.name}' (pid {self.pid}) {how} {when}" + (f"; its last output:\n{tail}"
                                                                              if tail else "")

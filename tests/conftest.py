@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from aiosugar import _shm
 from aiosugar.ros.domain import claim_domain
 
 # Set before anything initialises ROS, so every node and child process of this run inherits it.
@@ -70,7 +71,10 @@ class Peer:
             self._unread += chunk
 
     def stop(self) -> int:
-        """SIGINT, then SIGKILL after a grace period; returns the exit code."""
+        """SIGINT, then SIGKILL after a grace period; returns the exit code. Its Fast DDS files
+        that nobody uses afterwards are removed (a component process killed by a fault test
+        never releases the ports it used, so their owners cannot delete them)."""
+        files = _shm.files_of(self.proc.pid)
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             try:
@@ -81,6 +85,7 @@ class Peer:
         for stream in (self.proc.stdout, self.proc.stderr):
             if stream is not None:
                 stream.close()
+        _shm.remove_orphans(files)
         return self.proc.returncode
 
 

@@ -1,0 +1,133 @@
+"""The component processes of a launcher: spawning, supervision (respawn, liveness), shutdown.
+
+Without a ``RespawnPolicy`` a process that dies stays dead (logged; its commands fail with
+``ProcessExitedError``). With one (``Launcher.on_process_fail``), a process that exits non-zero
+or is killed is spawned again, configured and activated again if it was active, with its routed
+events (they travel in its spec); a process whose heartbeat stops for ``liveness_timeout``
+seconds (hung, SIGSTOPped) is killed and handled the same way. A process given up on is reported
+on ``PROCESS_GIVEUP``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+from aiosugar_interfaces.msg import ComponentStatus
+
+from .liveness import Liveness
+from .respawn import Respawner, RespawnPolicy
+from .ros.abc import RosNode
+from .supervisor import ComponentProcess
+from .topics import Topic
+
+log = logging.getLogger("aiosugar.launcher")
+
+#: where a launcher reports a component process it gave up on: a component failure naming it in
+#: ``src_components``, the reason in ``msg`` (relative: it resolves in the launcher's namespace)
+PROCESS_GIVEUP = Topic("launcher/process_giveup", "ComponentStatus")
+
+
+class ComponentProcesses:
+    """One ``ComponentProcess`` per multiprocess component, by name, and their supervision."""
+
+    def __init__(self, specs: dict[str, bytes], policy: RespawnPolicy | None = None,
+                 liveness_timeout: float | None = None, start_timeout: float = 60.0) -> None:
+        self._processes = {name: ComponentProcess(name, spec, on_exit=self._exited)
+                           for name, spec in specs.items()}
+        self._policy = policy
+        self._liveness_timeout = liveness_timeout
+        self._start_timeout = start_timeout
+        self._respawner: Respawner | None = None
+        self._liveness: Liveness | None = None
+        self._giveup: Any = None
+        self._kills: set[asyncio.Task[None]] = set()
+        #: shared-memory files of killed processes that live participants still mapped
+        self.leftovers: set[str] = set()
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._processes
+
+    def __iter__(self) -> Any:
+        return iter(self._processes)
+
+    def __getitem__(self, name: str) -> ComponentProcess:
+        """The current process of ``name`` (a respawn replaces it)."""
+        return self._processes[name]
+
+    def get(self, name: str, default: Any = None) -> Any:
+        return self._processes.get(name, default)
+
+    def supervise(self, node: RosNode, namespace: str) -> None:
+        """Start supervising (respawn, liveness) from ``node``, the Monitor's."""
+        if self._policy is not None:
+            self._respawner = Respawner(self._policy, self._respawn, self._give_up)
+            self._giveup = node.publisher(PROCESS_GIVEUP.name, PROCESS_GIVEUP.ros_msg_type, 10)
+        if self._liveness_timeout is not None:
+            self._liveness = Liveness(node, namespace, self._liveness_timeout, self._silent)
+
+    async def spawn(self, name: str) -> None:
+        """Start ``name``'s process; return once its component is attached."""
+        await self._processes[name].spawn()
+        if self._liveness is not None:
+            self._liveness.watch(name)
+        if self._respawner is not None:
+            self._respawner.started(name)
+
+    async def lifecycle(self, name: str, transition: str, *args: Any, **kwargs: Any) -> Any:
+        """``start`` / ``stop`` / ``restart`` of ``name``'s current process."""
+        return await getattr(self._processes[name], transition)(*args, **kwargs)
+
+    def attempts(self, name: str) -> int:
+        """Respawns of ``name`` in a row (0 without a respawn policy)."""
+        return 0 if self._respawner is None else self._respawner.attempts(name)
+
+    def _exited(self, process: ComponentProcess) -> None:
+        if self._liveness is not None:
+            self._liveness.unwatch(process.name)
+        if self._respawner is None:
+            return
+        if process.returncode == 0:
+            log.error("component '%s' exited with code 0 without being asked: not respawned", process.name)
+            return
+        self._respawner.failed(process.name, process.how_it_ended)
+
+    def _silent(self, name: str) -> None:
+        assert self._liveness is not None
+        log.error("component '%s' sent no heartbeat for %g s: unresponsive, killing its process", name,
+                  self._liveness.deadline)
+        task = asyncio.get_running_loop().create_task(self._processes[name].kill())
+        self._kills.add(task)
+        task.add_done_callback(self._kills.discard)
+
+    async def _respawn(self, name: str) -> None:
+        old = self._processes[name]
+        await old.close(0.0)  # reap it, and its shared memory if it was killed
+        self.leftovers |= old.leftovers
+        new = ComponentProcess(name, old.spec, on_exit=self._exited)
+        self._processes[name] = new
+        async with asyncio.timeout(self._start_timeout):
+            await self.spawn(name)
+            if old.last_state == "active" and not await new.start():
+                raise RuntimeError("it did not become ACTIVE again")
+        log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
+
+    def _give_up(self, name: str, why: str) -> None:
+        self._giveup.publish(ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
+                                             msg=f"component '{name}' {why}; not respawned again",
+                                             src_components=[name]))
+
+    async def aclose(self, grace: float) -> dict[str, BaseException | int]:
+        """Stop supervising, then shut every process down; per name, its exit code or error."""
+        if self._respawner is not None:
+            await self._respawner.aclose()
+        if self._liveness is not None:
+            self._liveness.close()
+        await asyncio.gather(*self._kills, return_exceptions=True)
+        names = list(self._processes)
+        results = await asyncio.gather(*(self._processes[name].close(grace) for name in names),
+                                       return_exceptions=True)
+        for process in self._processes.values():
+            self.leftovers |= process.leftovers
+        return dict(zip(names, results, strict=True))

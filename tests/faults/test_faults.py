@@ -1,0 +1,167 @@
+"""Fault injection with real processes: kill, stop, bad requests, bursts, hung shutdown."""
+
+import asyncio
+import json
+import os
+import signal
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from aiosugar_interfaces.srv import ExecuteMethod
+from lifecycle_msgs.msg import State
+from lifecycle_msgs.srv import GetState
+
+from aiosugar import Action, Event, Launcher, Topic
+
+from .components import Victim
+
+LEVEL = Topic("level", "Float32")
+BURST_SIZE = 100_000
+#: reliable, and deep enough at both ends that no message is overwritten before it is taken
+BURST = Topic("burst", "Float64", qos_profile=BURST_SIZE)
+
+
+async def until(check: Callable[[], bool], timeout: float, what: str) -> float:
+    """Seconds until ``check()`` holds (raises ``TimeoutError`` naming ``what``)."""
+    start = time.monotonic()
+    try:
+        async with asyncio.timeout(timeout):
+            while not check():
+                await asyncio.sleep(0.005)
+    except TimeoutError:
+        raise TimeoutError(f"{what} within {timeout} s") from None
+    return time.monotonic() - start
+
+
+def vm_kib(pid: int, field: str) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    raise KeyError(field)
+
+
+async def test_sigkill_mid_run_respawns_and_routed_events_fire_again(peer, record) -> None:
+    victim = Victim()
+    low = Event(LEVEL.msg.data < 10.0, name="low")
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True,
+                     events_actions={low: Action(victim.on_value, args=(LEVEL.msg.data,))})
+    launcher.on_process_fail(max_retries=3, backoff=0.1)
+    async with launcher:
+        peer("level.py", "/level", "3.0")
+        assert (await launcher.wait_for(low, 30, owner="victim")).results == [3.0]
+        old = launcher._processes["victim"]
+        os.kill(old.pid, signal.SIGKILL)
+        await old.exited()
+        killed = time.monotonic()
+        await until(lambda: launcher._processes["victim"] is not old
+                    and launcher._processes["victim"].lifecycle_state == "active", 20, "ACTIVE again")
+        recovery = time.monotonic() - killed
+        assert (await launcher.wait_for(low, 30, owner="victim")).results == [3.0]  # after recovery
+        assert launcher._processes["victim"].pid != old.pid and old.how_it_ended == "was killed by SIGKILL"
+    record(True, recovery)
+
+
+async def test_sigstop_is_detected_by_liveness_within_the_deadline(record) -> None:
+    deadline = 2.0
+    victim = Victim(status_rate=2.0)
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True)
+    launcher.on_process_fail(max_retries=1, backoff=0.1, liveness_timeout=deadline)
+    async with launcher:
+        old = launcher._processes["victim"]
+        os.kill(old.pid, signal.SIGSTOP)
+        stopped = time.monotonic()
+        await asyncio.wait_for(old.exited(), deadline + 10)  # found unresponsive and killed
+        detection = time.monotonic() - stopped
+        await until(lambda: launcher._processes["victim"].lifecycle_state == "active", 20, "respawned")
+        assert await launcher.execute(Action(victim.seen)) == []
+    assert detection <= deadline + 0.5, f"liveness took {detection:.2f} s (deadline {deadline} s)"
+    record(True, detection)
+
+
+async def test_invalid_lifecycle_requests_from_another_process_leave_it_serving(peer, record) -> None:
+    victim = Victim()
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True, activate_all_components_on_start=False)
+    async with launcher:
+        poker = peer("lifecycle_poker.py", "victim")
+        await asyncio.to_thread(poker.wait_for_line, "done")
+        assert poker.lines[1:] == ["id=99 success=False", "label=fly success=False",
+                                   "id=activate success=False", "id=configure success=True",
+                                   f"state={State.PRIMARY_STATE_INACTIVE}", "done"]
+        assert await launcher.execute(Action(victim.start)) is True
+        assert launcher._processes["victim"].lifecycle_state == "active"
+    record(True, None)
+
+
+async def test_bad_execute_method_requests_are_refused_and_it_keeps_serving(ros, record) -> None:
+    probe = ros.create_node("probe")
+    client = probe.client(ExecuteMethod, "/victim/execute_method")
+    states = probe.client(GetState, "/victim/get_state")
+    victim = Victim()
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True)
+
+    async def call(name: str, kwargs_json: str) -> ExecuteMethod.Response:
+        return await probe.call(client, ExecuteMethod.Request(name=name, kwargs_json=kwargs_json), timeout=20)
+
+    async with launcher:
+        assert not (await call("on_value", "{'value': 1}")).success          # malformed JSON
+        assert not (await call("does_not_exist", "{}")).success
+        huge = await call("on_value", json.dumps({"value": 1.0, "padding": "x" * 1_000_000}))
+        assert not huge.success and "padding" in huge.error_msg               # 1 MB, unexpected argument
+        assert (await call("on_value", '{"value": 2.0}')).response_json == "2.0"
+        state = await probe.call(states, GetState.Request(), timeout=10)
+        assert state.current_state.id == State.PRIMARY_STATE_ACTIVE
+    record(True, None)
+
+
+@pytest.mark.timeout(300)
+async def test_a_burst_of_100k_messages_loses_no_queued_trigger_and_bounds_memory(peer, record) -> None:
+    victim = Victim()
+    burst = Event(BURST, busy="queue", name="burst")
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True, events_actions={burst: Action(victim.on_burst)})
+    async with launcher:
+        pid = launcher._processes["victim"].pid
+        rss_before = vm_kib(pid, "VmRSS")
+        talker = peer("talker.py", "/burst", str(BURST_SIZE), str(BURST_SIZE))
+        await asyncio.to_thread(talker.wait_for_line, "sent", 120)
+        seconds = await until_count(launcher, victim, BURST_SIZE, 120)
+        peak_growth_mib = (vm_kib(pid, "VmHWM") - rss_before) / 1024
+    print(f"burst: {BURST_SIZE} triggers in {seconds:.1f} s, peak RSS growth {peak_growth_mib:.1f} MiB")
+    assert peak_growth_mib < 100
+    record(True, seconds)
+
+
+async def until_count(launcher: Launcher, victim: Victim, expected: int, timeout: float) -> float:
+    start = time.monotonic()
+    count = 0
+    try:
+        async with asyncio.timeout(timeout):
+            while (count := await launcher.execute(Action(victim.counted))) < expected:
+                await asyncio.sleep(0.2)
+    except TimeoutError:
+        raise AssertionError(f"{count} of {expected} triggers ran within {timeout} s") from None
+    assert count == expected
+    return time.monotonic() - start
+
+
+async def test_shutdown_with_a_hung_sync_action_reaps_every_process(tmp_path: Path, record) -> None:
+    victim = Victim()
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True)
+    marker = tmp_path / "hanging"
+    async with launcher:
+        pid = launcher._processes["victim"].pid
+        hanging = asyncio.ensure_future(launcher.execute(Action(victim.hang, args=(str(marker),))))
+        await until(marker.exists, 20, "the sync action started")
+        started = time.monotonic()
+    seconds = time.monotonic() - started
+    hanging.cancel()
+    assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+    assert seconds < 10.0, f"shutdown took {seconds:.1f} s"  # within the launcher's grace period
+    record(True, seconds)
