@@ -5,6 +5,9 @@ topics, as presence leaves). Paths and reference values are checked at build tim
 message definition, so a typo fails where it is written, with the available fields in the error.
 Python's ``and``/``or``/``not`` and chained comparisons cannot build trees: conditions refuse
 ``bool()`` so those mistakes raise instead of silently keeping one operand.
+
+``topic.silent_for(seconds)`` builds a ``SilentFor`` deadline: not a condition (it is about time,
+not about the data of a message), so it stands alone as an event's trigger.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from ._numbers import is_positive_finite
 from .fields import FieldType, message_type, step
 from .operators import CONTAINS, EQUALITY, LIST_MEMBERSHIP, MEMBERSHIP, OPERATORS, ORDERING
 from .topics import Topic
@@ -24,6 +28,8 @@ _SCALARS = frozenset({float, int, bool, str, bytes})
 JSON_VERSION = 1
 _NO_TRUTH = ("has no truth value: combine conditions with &, | and ~ (Python's and/or/not and chained "
              "comparisons such as 1 < x < 5 cannot build conditions)")
+_ALONE = ("cannot be combined with &, | or ~: a deadline is timer-driven, conditions are evaluated on "
+          "messages; give it an Event of its own")
 
 
 class Condition:
@@ -172,6 +178,8 @@ def condition_from_dict(data: Any) -> Condition:
         field_type = path_type(topic, path)
         return Leaf(topic, path, op, data["ref"] if op is None else check_ref(topic, path, field_type, op,
                                                                           data["ref"]))
+    if kind == SilentFor.kind:
+        raise ValueError(f"a silent_for deadline is not a condition and {_ALONE}: {data!r}")
     children = tuple(condition_from_dict(child) for child in data.get("of", ()))
     if kind == "all" and children:
         return AllOf(children)
@@ -180,6 +188,75 @@ def condition_from_dict(data: Any) -> Condition:
     if kind == "not" and len(children) == 1:
         return Not(children[0])
     raise ValueError(f"invalid condition JSON node {data!r}")
+
+
+def trigger_from_dict(data: Any) -> Condition | SilentFor:
+    """A condition or a ``silent_for`` deadline from its ``to_dict`` output."""
+    if isinstance(data, dict) and data.get("kind") == SilentFor.kind:
+        return SilentFor.from_dict(data)
+    return condition_from_dict(data)
+
+
+@dataclass(frozen=True)
+class SilentFor:
+    """A deadline: the ``topic`` has received no message for ``seconds``. Built by ``topic.silent_for``.
+
+    Used as ``Event(topic.silent_for(2.0))``, the owner's engine fires the event once when
+    ``seconds`` have passed since the last message of the topic it received or, if none came,
+    since it started watching the event (engine start; for a component, its activation). It
+    re-arms on the next message: a topic that goes silent, comes back and goes silent again fires
+    twice. The deadline is a timer on the owner's loop, not a polled condition. Actions whose
+    dynamic arguments read the topic get its last message if it is still within the topic's
+    ``data_timeout`` when the deadline fires, else ``MissingTriggerData``.
+
+    It stands alone: combining it with ``&``, ``|`` or ``~`` raises ``TypeError`` when written.
+    ``seconds`` must be a positive, finite number (``ValueError`` otherwise). JSON:
+    ``{"kind": "silent_for", "topic": ..., "seconds": ...}``, a node kind of condition JSON
+    version 1 that is only valid at the top (``trigger_from_dict``).
+    """
+
+    topic: Topic
+    seconds: float
+    kind: ClassVar[str] = "silent_for"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.topic, Topic):
+            raise TypeError(f"silent_for watches a Topic, not {self.topic!r}")
+        if not is_positive_finite(self.seconds):
+            raise ValueError(f"topic '{self.topic.name}': silent_for needs a positive, finite number of "
+                             f"seconds, not {self.seconds!r}")
+        object.__setattr__(self, "seconds", float(self.seconds))
+
+    def topics(self) -> tuple[Topic, ...]:
+        return (self.topic,)
+
+    def __repr__(self) -> str:
+        return f"{self.topic.name}.silent_for({self.seconds})"
+
+    def _refuse(self, *_: Any) -> Any:
+        raise TypeError(f"{self!r} {_ALONE}")
+
+    __and__ = __rand__ = __or__ = __ror__ = __invert__ = _refuse
+
+    def __bool__(self) -> bool:
+        raise TypeError(f"{self!r} has no truth value: use it as an Event's trigger")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "topic": self.topic.to_dict(), "seconds": self.seconds}
+
+    @staticmethod
+    def from_dict(data: Any) -> SilentFor:
+        if not isinstance(data, dict) or data.get("kind") != SilentFor.kind or "topic" not in data \
+                or "seconds" not in data:
+            raise ValueError(f"invalid silent_for JSON {data!r}: expected kind, topic and seconds")
+        return SilentFor(Topic.from_dict(data["topic"]), data["seconds"])
+
+    def to_json(self) -> str:
+        return dump_versioned("condition", self.to_dict())
+
+    @staticmethod
+    def from_json(text: str) -> SilentFor:
+        return SilentFor.from_dict(load_versioned("condition", text))
 
 
 class MsgPath:
@@ -364,6 +441,8 @@ def _operand(other: Any, symbol: str) -> Condition:
         return Leaf(other, (), None, None)
     if isinstance(other, Condition):
         return other
+    if isinstance(other, SilentFor):
+        raise TypeError(f"{other!r} {_ALONE}")
     raise TypeError(f"cannot combine a Condition with {other!r} using {symbol}: use conditions or topics")
 
 

@@ -3,7 +3,8 @@
 One engine per owner (the Monitor, each component). It is driven by one loop: messages are fed on
 the loop (the bridge's hand-off calls ``feed``), so the blackboard and every event's state have a
 single writer and need no locks. Evaluation runs inline in ``feed``; triggered actions run as tasks
-of the engine's task group, so a slow action never delays evaluation.
+of the engine's task group, so a slow action never delays evaluation. Deadline events
+(``topic.silent_for``) are timers on the loop (``_Deadline``), pushed back by the topic's messages.
 """
 
 from __future__ import annotations
@@ -61,6 +62,33 @@ class _Watch:
         self.last_msg: Any = None
         self.stats = EventStats()
         self.runner: EventRunner | None = None
+        #: the timer of a deadline event (``topic.silent_for``), None for other events
+        self.deadline: _Deadline | None = None
+
+
+class _Deadline:
+    """The timer of one deadline event in one engine: due ``seconds`` after the last message.
+
+    A message only moves ``due`` (O(1): no timer is cancelled or created per message). The loop
+    timer, armed for the first deadline, checks ``due`` when it expires: still ahead (messages
+    came meanwhile) → it sleeps again until then, so a topic that keeps publishing costs at most
+    one wake-up per ``seconds``; reached → the event fires and the timer is not re-armed until the
+    next message. ``due`` is in the engine's clock; the timer sleeps the difference in loop time.
+    """
+
+    __slots__ = ("due", "handle", "seconds", "watch")
+
+    def __init__(self, watch: _Watch, seconds: float) -> None:
+        self.watch = watch
+        self.seconds = seconds
+        self.due = 0.0
+        #: the pending loop timer (None: disarmed, after firing or before the engine runs)
+        self.handle: asyncio.TimerHandle | None = None
+
+    def cancel(self) -> None:
+        if self.handle is not None:
+            self.handle.cancel()
+            self.handle = None
 
 
 class EventEngine:
@@ -72,8 +100,17 @@ class EventEngine:
     ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
-    ``clock`` (monotonic seconds) ages blackboard entries; replace it to test TTLs. ``on_run``
-    is called with every completed run (on the loop; it must not block).
+    ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
+    TTLs (deadline timers sleep on the loop's clock, so a replaced clock should advance like it,
+    e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
+    (on the loop; it must not block).
+
+    A deadline event (``Event(topic.silent_for(s))``) is armed when the engine starts (or when it
+    is added to a running engine): it fires once ``s`` seconds after the last message of the topic,
+    or after the start if none came, and is re-armed by the next message. Its trigger carries the
+    topic's last message if still within its ``data_timeout`` (otherwise actions reading it get
+    ``MissingTriggerData``), no receptions (``trigger.id`` is ""), and ``stats.evaluations`` counts
+    the timer's expiries.
     """
 
     def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
@@ -93,6 +130,8 @@ class EventEngine:
         self._board = Blackboard()
         self._watches: dict[str, _Watch] = {}
         self._index: dict[str, list[_Watch]] = {}
+        #: blackboard key → the deadlines that its messages push back
+        self._deadlines: dict[str, list[_Deadline]] = {}
         self._topics: dict[str, Topic] = {}
         self._subscriptions: dict[str, Subscription] = {}
         self._tg: TaskGroup | None = None
@@ -124,8 +163,13 @@ class EventEngine:
             return
         watch = _Watch(event, actions, keys, arg_topics)
         self._watches[event.id] = watch
+        if event.deadline is not None:
+            watch.deadline = _Deadline(watch, event.deadline.seconds)
         for key in dict.fromkeys(keys.values()):
-            self._index.setdefault(key, []).append(watch)
+            if watch.deadline is not None:
+                self._deadlines.setdefault(key, []).append(watch.deadline)
+            else:
+                self._index.setdefault(key, []).append(watch)
         if self._tg is not None:
             self._activate(watch)
 
@@ -195,6 +239,8 @@ class EventEngine:
         self._subscriptions.clear()
         for watch in self._watches.values():
             watch.runner = None  # messages fed after this are evaluated by nobody
+            if watch.deadline is not None:
+                watch.deadline.cancel()
         host.cancel()
         done, _ = await asyncio.wait({host}, timeout=self._grace)
         if not done:
@@ -213,6 +259,9 @@ class EventEngine:
         self._tg.start_soon(watch.runner.serve, name=f"aiosugar-event:{watch.event.name}")
         if watch.event.callable is not None:
             self._tg.start_soon(self._poll, watch, name=f"aiosugar-poll:{watch.event.name}")
+        if watch.deadline is not None:  # silent since the owner started watching
+            watch.deadline.due = self._clock() + watch.deadline.seconds
+            self._arm(watch.deadline, watch.deadline.seconds)
 
     def _subscribe(self, key: str) -> None:
         if self.node is None or key in self._subscriptions:
@@ -237,6 +286,11 @@ class EventEngine:
         entry = self._board.put(key, msg, now)
         for watch in self._index.get(key, ()):
             self._evaluate(watch, entry, now)
+        if self._deadlines:  # push deadlines back: O(1), the timer is only armed if it is not
+            for deadline in self._deadlines.get(key, ()):
+                deadline.due = now + deadline.seconds
+                if deadline.handle is None:
+                    self._arm(deadline, deadline.seconds)
 
     def _evaluate(self, watch: _Watch, fed: Entry, now: float) -> None:
         runner = watch.runner
@@ -296,6 +350,31 @@ class EventEngine:
             if entry is not None and now - entry.stamp <= topic.data_timeout:
                 data[topic.name] = entry.msg
         return data
+
+    def _arm(self, deadline: _Deadline, delay: float) -> None:
+        """Start the timer of a deadline, due in ``delay`` seconds, while its event can fire."""
+        runner = deadline.watch.runner
+        if runner is not None and not runner.inert:
+            deadline.handle = asyncio.get_running_loop().call_later(delay, self._expired, deadline)
+
+    def _expired(self, deadline: _Deadline) -> None:
+        """The deadline timer: sleep again if messages pushed the deadline back, else fire."""
+        watch = deadline.watch
+        runner = watch.runner
+        deadline.handle = None
+        if runner is None or runner.inert:
+            return
+        watch.stats.evaluations += 1
+        now = self._clock()
+        if now < deadline.due:
+            self._arm(deadline, deadline.due - now)
+            return
+        data: dict[str, Any] = {}
+        (name, key), = watch.keys.items()
+        entry = self._board.get(key, now)
+        if entry is not None and now - entry.stamp <= watch.ttl[name]:
+            data[name] = entry.msg
+        runner.submit(Trigger(watch.event, self._with_arg_topics(watch, data, now), {}, now))
 
     async def _poll(self, watch: _Watch) -> None:
         event = watch.event

@@ -1,4 +1,4 @@
-"""Events: what triggers actions — a condition, any message on a topic, or a polled callable.
+"""Events: what triggers actions — a condition, any message on a topic, a deadline, or a polled callable.
 
 An ``Event`` is a declaration (immutable, shareable between owners); the state of its evaluation
 lives in the engine of each owner that watches it.
@@ -12,7 +12,7 @@ from collections.abc import Callable
 from typing import Any, Literal
 
 from ._numbers import is_positive_finite
-from .conditions import Condition, Leaf, condition_from_dict, dump_versioned, load_versioned
+from .conditions import Condition, Leaf, SilentFor, dump_versioned, load_versioned, trigger_from_dict
 from .topics import Topic
 
 Busy = Literal["drop", "queue", "latest", "restart"]
@@ -25,13 +25,16 @@ class Event:
     """Fires actions when its trigger holds.
 
     ``trigger`` is a ``Condition`` (``battery.msg.data < 10.0``), a ``Topic`` (on-any: every new
-    message fires), or a callable (``def`` or ``async def``, no arguments, returns a bool) polled at
-    ``check_rate`` Hz. A ``def`` callable is called on the loop, so it must be quick (make a slow
-    one ``async def``). A bound component action is refused as a condition.
+    message fires), a deadline (``topic.silent_for(2.0)``: fires once when the topic has received
+    nothing for that long, see ``SilentFor``), or a callable (``def`` or ``async def``, no
+    arguments, returns a bool) polled at ``check_rate`` Hz. A ``def`` callable is called on the
+    loop, so it must be quick (make a slow one ``async def``). A bound component action is refused
+    as a condition.
 
     - ``on_change``: fire only on a False→True transition of the condition over the latest valid
       data (the state before the first evaluation is False); for an on-any event, only when the
-      message differs from the previous one.
+      message differs from the previous one. A deadline is an edge by nature (it fires once per
+      silence), so ``on_change`` changes nothing for it.
     - ``handle_once``: fire at most once.
     - ``keep_event_delay``: seconds after the actions finish during which the event stays busy.
     - ``busy``: what a trigger does while the event is busy: ``drop`` it (Sugarcoat's behaviour,
@@ -39,16 +42,19 @@ class Event:
       ``restart`` (cancel the running actions and start on the new trigger).
     """
 
-    def __init__(self, trigger: Condition | Topic | Callable[[], Any], *, on_change: bool = False,
+    def __init__(self, trigger: Condition | Topic | SilentFor | Callable[[], Any], *, on_change: bool = False,
                  handle_once: bool = False, keep_event_delay: float = 0.0, check_rate: float | None = None,
                  name: str | None = None, busy: Busy = "drop", id: str | None = None) -> None:
         self.id = id or uuid.uuid4().hex
         self.name = name or f"event_{self.id[:8]}"
         self.condition: Condition | None = None
         self.topic: Topic | None = None
+        self.deadline: SilentFor | None = None
         self.callable: Callable[[], Any] | None = None
         if isinstance(trigger, Condition):
             self.condition = trigger
+        elif isinstance(trigger, SilentFor):
+            self.deadline = trigger
         elif isinstance(trigger, Topic):
             self.topic = trigger
             self.condition = Leaf(trigger, (), None, None)
@@ -56,8 +62,8 @@ class Event:
             _check_callable(trigger, self.name)
             self.callable = trigger
         else:
-            raise TypeError(f"event '{self.name}': the trigger must be a Condition, a Topic or a callable, "
-                            f"not {trigger!r}")
+            raise TypeError(f"event '{self.name}': the trigger must be a Condition, a Topic or a callable "
+                            f"(or a deadline, topic.silent_for(seconds)), not {trigger!r}")
         if busy not in BUSY_POLICIES:
             raise ValueError(f"event '{self.name}': busy must be one of {BUSY_POLICIES}, not {busy!r}")
         if not is_positive_finite(keep_event_delay, zero=True):
@@ -76,13 +82,17 @@ class Event:
         self.busy: Busy = busy
 
     @property
-    def kind(self) -> Literal["condition", "on_any", "callable"]:
+    def kind(self) -> Literal["condition", "on_any", "deadline", "callable"]:
         if self.callable is not None:
             return "callable"
+        if self.deadline is not None:
+            return "deadline"
         return "on_any" if self.topic is not None else "condition"
 
     def topics(self) -> tuple[Topic, ...]:
-        """Topics whose messages evaluate this event."""
+        """Topics whose messages evaluate this event (for a deadline: the topic that re-arms it)."""
+        if self.deadline is not None:
+            return self.deadline.topics()
         return self.condition.topics() if self.condition is not None else ()
 
     def __eq__(self, other: object) -> bool:
@@ -98,9 +108,10 @@ class Event:
         if self.callable is not None:
             raise TypeError(f"event '{self.name}' has a callable condition: it cannot be serialised, "
                             "it is evaluated where the callable lives")
-        assert self.condition is not None
+        trigger = self.deadline if self.deadline is not None else self.condition
+        assert trigger is not None
         return {"id": self.id, "name": self.name, "kind": self.kind,
-                "condition": self.condition.to_dict(), "on_change": self.on_change,
+                "condition": trigger.to_dict(), "on_change": self.on_change,
                 "handle_once": self.handle_once, "keep_event_delay": self.keep_event_delay, "busy": self.busy}
 
     def to_json(self) -> str:
@@ -112,12 +123,13 @@ class Event:
 
     @staticmethod
     def from_dict(data: dict[str, Any]) -> Event:
-        condition = condition_from_dict(data["condition"])
-        trigger: Condition | Topic = condition
+        trigger: Condition | Topic | SilentFor = trigger_from_dict(data["condition"])
+        if (data["kind"] == "deadline") != isinstance(trigger, SilentFor):
+            raise ValueError(f"event JSON of kind {data['kind']!r} cannot carry {trigger!r}")
         if data["kind"] == "on_any":
-            if not (isinstance(condition, Leaf) and condition.op is None and not condition.path):
+            if not (isinstance(trigger, Leaf) and trigger.op is None and not trigger.path):
                 raise ValueError(f"on-any event JSON must carry a presence leaf: {data!r}")
-            trigger = condition.topic
+            trigger = trigger.topic
         return Event(trigger, on_change=data["on_change"], handle_once=data["handle_once"],
                      keep_event_delay=data["keep_event_delay"], name=data["name"], busy=data["busy"],
                      id=data["id"])

@@ -12,7 +12,7 @@ from ._numbers import is_positive_finite
 from .ros.types import resolve_type, type_name
 
 if TYPE_CHECKING:
-    from .conditions import Condition, MsgPath
+    from .conditions import Condition, MsgPath, SilentFor
 
 
 def _default_qos() -> QoSProfile:
@@ -65,6 +65,14 @@ class Topic:
         from .conditions import MsgPath
 
         return MsgPath(self, ())
+
+    def silent_for(self, seconds: float) -> SilentFor:
+        """A deadline trigger: ``Event(topic.silent_for(2.0))`` fires once when no message arrived for
+        2 s (since the last one, or since the owner started watching if none came), and again after
+        each later message is followed by as long a silence. See ``SilentFor``."""
+        from .conditions import SilentFor
+
+        return SilentFor(self, seconds)
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Topic) and self._identity() == other._identity()
