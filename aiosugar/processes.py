@@ -26,7 +26,7 @@ log = logging.getLogger("aiosugar.launcher")
 
 #: where a launcher reports a component process it gave up on: a component failure naming it in
 #: ``src_components``, the reason in ``msg`` (relative: it resolves in the launcher's namespace)
-PROCESS_GIVEUP = Topic("launcher/process_giveup", "ComponentStatus")
+PROCESS_GIVEUP = Topic("launcher/process_giveup", ComponentStatus)
 
 
 class ComponentProcesses:

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import pytest
 from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Float32
 from std_srvs.srv import Trigger
 from test_msgs.action import Fibonacci
 
@@ -203,3 +203,58 @@ async def test_an_event_with_three_owners_fires_all_three(multiprocessing: bool,
         monitor_run, worker_run = await runs
         assert (await asyncio.wait_for(anext(alarms), 10)).data is True
     assert monitor_run.results == [1, "level 3.0"] and worker_run.results == [6.0]
+
+
+class Tested(BaseComponent):
+    """The component of the original's actions_test."""
+
+    def __init__(self) -> None:
+        super().__init__("tested")
+        self.parsed: list[float] = []
+        self.acted = 0
+
+    @component_action
+    def test_action(self) -> bool:
+        self.acted += 1
+        return True
+
+    @component_action
+    def test_parsing_from_topic(self, topic_data: float) -> float:
+        self.parsed.append(topic_data)
+        return topic_data
+
+    @component_action
+    def record(self) -> dict[str, object]:
+        return {"acted": self.acted, "parsed": self.parsed}
+
+
+async def test_the_original_actions_test(multiprocessing: bool) -> None:
+    """Routing counts at setup (2 Launcher, 2 component, 1 Monitor) and the runtime checks: the
+    inline method and the component action run, and the component parses 3.0 from the message
+    the Monitor published. (The original publishes once and relies on it arriving; here the
+    Monitor repeats it for 3 s, so a subscription that matches late still gets one.)"""
+    component = Tested()
+    status = Topic("tested/status", "ComponentStatus")
+    test_topic = Topic("test_topic", "Float32")
+    inline_ran = asyncio.Event()
+
+    async def inline() -> None:
+        inline_ran.set()
+
+    first = Event(status, handle_once=True, name="status seen")
+    second = Event(test_topic, handle_once=True, name="test_topic seen")
+    launcher = Launcher()
+    launcher.add_pkg([component], multiprocessing=multiprocessing, events_actions={
+        first: [Action(inline), Action(component.test_action),
+                actions.publish_message(test_topic, Float32(data=3.0), publish_rate=10, publish_period=3)],
+        second: [actions.log("test_topic seen"),
+                 Action(component.test_parsing_from_topic, args=(test_topic.msg.data,))]})
+    plan = launcher.routing()
+    counts = [sum(len(r.actions) for r in routes)
+              for routes in (plan.launcher, plan.components["tested"], plan.monitor)]
+    assert counts == [2, 2, 1]
+    async with launcher:
+        parsed = asyncio.ensure_future(launcher.wait_for(second, 20, owner="tested"))
+        await asyncio.wait_for(inline_ran.wait(), 20)
+        assert (await parsed).results == [3.0]
+        assert await launcher.execute(Action(component.record)) == {"acted": 1, "parsed": [3.0]}

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Awaitable, Callable
 from typing import Any
 
-from rclpy.action import ActionClient
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_services_default
@@ -14,8 +13,7 @@ from rclpy.type_support import check_is_valid_srv_type
 from ..abc import GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
 from ..timers import LoopTimer
 from ..types import resolve_type
-from . import goals, services
-from .action_server import LoopActionServer
+from . import services
 from .inbox import Inbox
 from .services import LoopService
 from .subscription import Subscription
@@ -92,13 +90,21 @@ class JazzyNode(RosNode):
         self._services.append(service)
         self.rcl._wake_executor()
 
-    def action_client(self, action_type: Any, name: str) -> ActionClient:
+    # rclpy.action is imported on first use: it pulls in numpy (~70 ms and ~11 MB per process)
+
+    def action_client(self, action_type: Any, name: str) -> Any:
+        from rclpy.action import ActionClient
+
         return ActionClient(self.rcl, resolve_type(action_type, "action"), name)
 
-    def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> LoopActionServer:
+    def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> Any:
+        from .action_server import LoopActionServer
+
         return LoopActionServer(self.rcl, resolve_type(action_type, "action"), name, execute, self._inbox)
 
     async def send_goal(self, client: Any, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
+        from . import goals
+
         return await goals.send_goal(client, goal, self._inbox, timeout)
 
     def timer(self, period: float, callback: Callable[[], Awaitable[None] | None]) -> LoopTimer:
