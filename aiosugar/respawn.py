@@ -69,8 +69,9 @@ class Respawner:
         """``name``'s process ended badly: respawn it, or give up."""
         if self._closed:
             return
-        if time.monotonic() - self._started.get(name, -float("inf")) >= self.policy.stable_period:
-            self._attempts[name] = 0
+        started = self._started.pop(name, None)
+        if started is not None and time.monotonic() - started >= self.policy.stable_period:
+            self._attempts[name] = 0  # it ran long enough: a new failure, not a crash loop
         attempt = self._attempts.get(name, 0) + 1
         if attempt > self.policy.max_retries:
             log.error("component '%s' %s; giving up after %d respawn(s)", name, why, attempt - 1)
@@ -91,7 +92,6 @@ class Respawner:
             await self._spawn(name)
         except Exception as exc:
             log.error("respawning component '%s' failed: %s", name, exc)
-            self._started.pop(name, None)
             self.failed(name, f"could not be respawned ({exc})")
             return
         self.started(name)

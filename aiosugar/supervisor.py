@@ -129,7 +129,8 @@ class ComponentProcess:
 
     async def close(self, grace: float = 10.0) -> int:
         """Ask the child to shut down (end of stdin); SIGTERM after ``grace`` s, SIGKILL 2 s later.
-        Returns its exit code; the shared-memory files of a killed child are removed."""
+        Returns its exit code; the shared-memory files of a child that did not exit cleanly are
+        removed once nobody uses them."""
         self._closing = True
         proc = self._proc
         if proc is None:
@@ -150,10 +151,10 @@ class ComponentProcess:
                 break
         await asyncio.gather(*self._tasks, return_exceptions=True)  # its last output and replies
         code = exited.result()
-        if code < 0 and self._shm:
+        if code != 0 and self._shm:  # killed, or crashed without closing its participant
             removed = await anyio.to_thread.run_sync(_shm.remove_orphans, self._shm)
             if removed:
-                log.info("component '%s' was killed: removed %d shared-memory file(s)", self.name,
+                log.info("component '%s' %s: removed %d shared-memory file(s)", self.name, self.how_it_ended,
                          len(removed))
             self.leftovers = self._shm - set(removed)
         return code

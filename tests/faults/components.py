@@ -1,5 +1,7 @@
 """Components of the fault scenarios (module level: component processes import them)."""
 
+import asyncio
+import os
 import time
 from pathlib import Path
 
@@ -36,3 +38,13 @@ class Victim(BaseComponent):
         """Never returns (in a worker thread), once it has created file ``marker``."""
         Path(marker).touch()
         time.sleep(3600)
+
+
+class Crasher(BaseComponent):
+    """Exits with code 3 a moment after every activation (a crash loop)."""
+
+    def __init__(self, name: str = "crasher") -> None:
+        super().__init__(name, config=ComponentConfig(run_type="event"))
+
+    def custom_on_activate(self) -> None:
+        asyncio.get_running_loop().call_later(0.2, os._exit, 3)

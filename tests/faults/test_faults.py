@@ -15,7 +15,7 @@ from lifecycle_msgs.srv import GetState
 
 from aiosugar import Action, Event, Launcher, Topic
 
-from .components import Victim
+from .components import Crasher, Victim
 
 LEVEL = Topic("level", "Float32")
 BURST_SIZE = 100_000
@@ -164,4 +164,25 @@ async def test_shutdown_with_a_hung_sync_action_reaps_every_process(tmp_path: Pa
     hanging.cancel()
     assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
     assert seconds < 10.0, f"shutdown took {seconds:.1f} s"  # within the launcher's grace period
+    record(True, seconds)
+
+
+async def test_a_crash_loop_is_given_up_after_max_retries_with_a_launcher_event(record) -> None:
+    crasher = Crasher()
+    gave_up: list[list[str]] = []
+
+    async def note(components: list[str]) -> None:
+        gave_up.append(list(components))
+
+    giveup = Event(Launcher.PROCESS_GIVEUP, handle_once=True, name="given up")
+    named = Action(note, args=(Launcher.PROCESS_GIVEUP.msg.src_components,))
+    launcher = Launcher()
+    launcher.add_pkg([crasher], multiprocessing=True, events_actions={giveup: named})
+    launcher.on_process_fail(max_retries=2, backoff=0.05)
+    async with launcher:
+        started = time.monotonic()
+        run = await launcher.wait_for(giveup, 30)
+        seconds = time.monotonic() - started
+        assert launcher._processes.attempts("crasher") == 2
+    assert run.ok and gave_up == [["crasher"]]
     record(True, seconds)
