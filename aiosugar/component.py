@@ -31,6 +31,7 @@ from .decorators import component_action
 from .engine import EventEngine
 from .errors import EngineStoppedError
 from .events import Event
+from .fallbacks import ComponentFallbacks, FallbackRunner, FallbacksState
 from .outcomes import EventRun
 from .parameters import ConfigParameters
 from .ros.abc import RosBridge, Subscription
@@ -53,6 +54,9 @@ class BaseComponent:
     - deactivate: all of that stopped and destroyed, then ``custom_on_deactivate()``.
     - ``<name>/execute_method`` (``aiosugar_interfaces/srv/ExecuteMethod``) calls a method decorated
       with ``@component_action`` / ``@component_fallback`` with JSON keyword arguments.
+    - ``fallbacks`` (a ``ComponentFallbacks``) run while the component is attached (in any state
+      but finalized) and its ``health_status`` reports a failure: see ``aiosugar.fallbacks``;
+      ``fallbacks_state`` shows where they are.
     """
 
     __aiosugar_component__ = True
@@ -65,22 +69,29 @@ class BaseComponent:
 
     def __reduce__(self) -> tuple[Any, ...]:
         """A component travels to its process as its class, its constructor arguments, its
-        current config and the events added to it: the child constructs it again (so its
-        ``__init__`` runs there), and bound methods in the same pickle resolve to that instance."""
+        current config, fallbacks and the events added to it: the child constructs it again (so
+        its ``__init__`` runs there), and bound methods in the same pickle resolve to that
+        instance. Fallbacks travel in the state, not as constructor arguments (a constructor
+        argument that is a ``ComponentFallbacks`` is sent as None), because their actions are
+        usually the component's own methods: the instance must exist before they are read."""
         args, kwargs = self._init_args
-        return (_construct, (type(self), args, kwargs), {"config": self.config, "events": self._events})
+        args = tuple(_without_fallbacks(value) for value in args)
+        kwargs = {key: _without_fallbacks(value) for key, value in kwargs.items()}
+        return (_construct, (type(self), args, kwargs),
+                {"config": self.config, "events": self._events, "fallbacks": self._fallbacks})
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.config = state["config"]
         self._events = state["events"]
+        self.fallbacks = state["fallbacks"]
 
     def __init__(self, component_name: str, inputs: Iterable[Topic] | None = None,
                  outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None,
                  config_file: str | None = None, fallbacks: Any = None, main_action_type: Any = None,
                  main_srv_type: Any = None) -> None:
         validate_node_name(component_name)
-        if fallbacks is not None:
-            raise NotImplementedError("component fallbacks are not supported yet")
+        self.node: Any = None
+        self._fallback_runner: FallbackRunner | None = None
         self.fallbacks = fallbacks
         self.main_srv_type = None if main_srv_type is None else resolve_type(main_srv_type, "srv")
         self.main_action_type = None if main_action_type is None else resolve_type(main_action_type, "action")
@@ -94,7 +105,6 @@ class BaseComponent:
         self.config_file = config_file
         if config_file is not None:
             self.config = self.config.updated_from_file(config_file, component_name)
-        self.node: Any = None
         self.publishers_dict: dict[str, Any] = {}
         self.inputs_msgs: dict[str, Any] = {}
         self._events: list[tuple[Event, list[Action]]] = []
@@ -130,12 +140,18 @@ class BaseComponent:
         self._health = StatusPublisher(self.node, self.health_status, self.config.status_rate)
         self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
         self._parameters = ConfigParameters(self, self.node)
+        if self._fallbacks is not None:
+            self._fallback_runner = FallbackRunner(
+                self._fallbacks, self.health_status, self.node, self.node_name,
+                alive=lambda: self.lifecycle_state not in _NO_FALLBACKS)
         return self.node
 
     async def detach(self) -> None:
         """Shut the component down (if it still runs) and destroy its node."""
         if self.node is None:
             return
+        if self._fallback_runner is not None:
+            await self._fallback_runner.close()
         for transition in list(self._transitions):  # a hung configure must not hold the shutdown
             transition.cancel()
         await asyncio.gather(*self._transitions, return_exceptions=True)
@@ -158,6 +174,27 @@ class BaseComponent:
             raise ValueError(f"event '{event.name}' is not watched by component '{self.node_name}'")
         return await self._runs.wait(event.id, timeout, lambda: (
             f"event '{event.name}' did not run in component '{self.node_name}' within {timeout} s"))
+
+    @property
+    def fallbacks(self) -> ComponentFallbacks | None:
+        """The component's fallbacks (set it before ``attach``)."""
+        return self._fallbacks
+
+    @fallbacks.setter
+    def fallbacks(self, fallbacks: ComponentFallbacks | None) -> None:
+        if fallbacks is not None and not isinstance(fallbacks, ComponentFallbacks):
+            raise TypeError(f"fallbacks must be a ComponentFallbacks (or None), not {fallbacks!r}")
+        if self.node is not None:
+            raise RuntimeError(f"component '{self.node_name}': set its fallbacks before attaching it")
+        self._fallbacks = fallbacks
+
+    @property
+    def fallbacks_state(self) -> FallbacksState:
+        """Where the fallbacks are: given up or not, running or not, the recent attempts (those of
+        the last attachment after ``detach``)."""
+        if self._fallback_runner is None:
+            return FallbacksState(gave_up=False, running=False, attempts=())
+        return self._fallback_runner.state
 
     @property
     def engine(self) -> EventEngine | None:
@@ -209,7 +246,7 @@ class BaseComponent:
             for event, actions in [*self._events, *self._routed]:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()
-        if self.config.run_type == "timed":
+        if self.config.run_type == "timed" and self._has_steps():
             self._timer = node.timer(1.0 / self.config.loop_rate, self._step)
         elif self.config.run_type == "server":
             if self.main_srv_type is None:
@@ -258,6 +295,12 @@ class BaseComponent:
 
     def _on_input(self, name: str, msg: Any) -> None:
         self.inputs_msgs[name] = msg
+
+    def _has_steps(self) -> bool:
+        """A ``timed`` component without its own step runs no timer (100 Hz of nothing costs ~1 % CPU)."""
+        cls = type(self)
+        return (cls._execution_step is not BaseComponent._execution_step
+                or cls._execute_once is not BaseComponent._execute_once)
 
     async def _step(self) -> None:
         await _maybe_await(self._execution_step())
@@ -454,10 +497,18 @@ class BaseComponent:
         return await execute_method.answer(self, request)
 
 
+#: lifecycle states in which fallbacks do not run
+_NO_FALLBACKS = ("finalized", "detached")
+
+
 def _main_name(component: str, ros_type: type | None) -> str | None:
     if ros_type is None:
         return None
     return f"{component}/{re.sub(r'(?<!^)(?=[A-Z])', '_', ros_type.__name__).lower()}"
+
+
+def _without_fallbacks(value: Any) -> Any:
+    return None if isinstance(value, ComponentFallbacks) else value
 
 
 def _construct(cls: type[BaseComponent], args: tuple[Any, ...], kwargs: dict[str, Any]) -> BaseComponent:

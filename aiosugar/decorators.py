@@ -36,7 +36,10 @@ def component_action(fn: F | None = None, *, description: str | None = None, act
 
 
 def component_fallback(fn: F | None = None, *, description: str | None = None) -> Any:
-    """Mark a component method as a fallback; it runs while the component is (in)active or activating."""
+    """Mark a component method as a fallback; it runs while the component is (in)active or activating.
+
+    Use it in the component's ``ComponentFallbacks`` (``Fallback(Action(self.method))``); a call in
+    another state raises ``ComponentStateError``, which counts as a failed attempt."""
     return _decorate(fn, "fallback", description, ("active", "inactive", "activating"))
 
 

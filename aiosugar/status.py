@@ -9,12 +9,15 @@ Each setter replaces the previous state: the sources of a failure are cleared on
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Iterable
 from typing import Any
 
 from aiosugar_interfaces.msg import ComponentStatus
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
+
+log = logging.getLogger("aiosugar.component")
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
 _LEVELS = {ComponentStatus.STATUS_HEALTHY: DiagnosticStatus.OK,
@@ -27,12 +30,21 @@ _MESSAGES = {ComponentStatus.STATUS_HEALTHY: "healthy",
 
 
 class Status:
-    """The health of component ``component``; ``on_change(msg)`` is called with every change."""
+    """The health of component ``component``; every listener (``on_change``, ``add_listener``) is
+    called with every change, in the thread that made it (a sync action runs in a worker thread)."""
 
     def __init__(self, component: str, on_change: Callable[[ComponentStatus], None] | None = None) -> None:
         self.component = component
-        self.on_change = on_change
+        self._listeners: tuple[Callable[[ComponentStatus], None], ...] = ()
+        if on_change is not None:
+            self.add_listener(on_change)
         self.msg = ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, msg=_MESSAGES[0])
+
+    def add_listener(self, listener: Callable[[ComponentStatus], None]) -> None:
+        self._listeners = (*self._listeners, listener)
+
+    def remove_listener(self, listener: Callable[[ComponentStatus], None]) -> None:
+        self._listeners = tuple(known for known in self._listeners if known != listener)
 
     @property
     def code(self) -> int:
@@ -70,8 +82,11 @@ class Status:
         if new == self.msg:
             return
         self.msg = new
-        if self.on_change is not None:
-            self.on_change(new)
+        for listener in self._listeners:
+            try:
+                listener(new)
+            except Exception:  # one listener must not keep the change from the others
+                log.exception("%s: a status listener failed", self.component)
 
     def diagnostics(self, node_name: str, stamp: object) -> DiagnosticArray:
         """The status as a ``/diagnostics`` array for node ``node_name``."""
@@ -93,8 +108,11 @@ class StatusPublisher:
         self._status = status
         self._publisher = node.publisher(f"{status.component}/status", ComponentStatus, 10)
         self._diagnostics = node.publisher(DIAGNOSTICS_TOPIC, DiagnosticArray, 10)
-        status.on_change = lambda _msg: self.publish()
+        status.add_listener(self._on_change)
         self._heartbeat = node.timer(1.0 / rate, self.publish)
+
+    def _on_change(self, _msg: ComponentStatus) -> None:
+        self.publish()
 
     def publish(self) -> None:
         self._publisher.publish(self._status.msg)
@@ -103,7 +121,7 @@ class StatusPublisher:
 
     def close(self) -> None:
         self._heartbeat.cancel()
-        self._status.on_change = None
+        self._status.remove_listener(self._on_change)
 
 
 def _names(names: Iterable[str]) -> list[str]:

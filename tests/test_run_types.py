@@ -135,8 +135,8 @@ async def test_safe_restart_that_cannot_restart_raises_and_reports_a_component_f
     await component.detach()
 
 
-def test_constructor_refuses_what_is_not_supported_yet() -> None:
-    with pytest.raises(NotImplementedError, match="fallbacks"):
+def test_constructor_refuses_fallbacks_that_are_not_component_fallbacks() -> None:
+    with pytest.raises(TypeError, match="ComponentFallbacks"):
         BaseComponent("x", fallbacks=object())
 
 
