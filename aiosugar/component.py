@@ -242,7 +242,7 @@ class BaseComponent:
             self._subscriptions.append(node.subscribe(topic.name, topic.ros_msg_type, topic.qos_profile,
                                                       handler=functools.partial(self._on_input, topic.name)))
         if self._events or self._routed:
-            self._engine = EventEngine(node, on_run=self._runs.resolve)
+            self._engine = EventEngine(node, on_run=self._on_run)
             for event, actions in [*self._events, *self._routed]:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()
@@ -295,6 +295,16 @@ class BaseComponent:
 
     def _on_input(self, name: str, msg: Any) -> None:
         self.inputs_msgs[name] = msg
+
+    def _on_run(self, run: EventRun) -> None:
+        """A run of one of its events: waiters get it; an action that failed is an algorithm
+        failure of this component, named after the action (its fallbacks can take over)."""
+        self._runs.resolve(run)
+        failed = next((outcome for outcome in run.outcomes if outcome.error is not None), None)
+        if failed is not None:
+            error = failed.error
+            self.health_status.set_fail_algorithm(
+                [failed.action], msg=f"action '{failed.action}' failed: {type(error).__name__}: {error}")
 
     def _has_steps(self) -> bool:
         """A ``timed`` component without its own step runs no timer (100 Hz of nothing costs ~1 % CPU)."""

@@ -5,7 +5,7 @@ import os
 import time
 from pathlib import Path
 
-from aiosugar import BaseComponent, ComponentConfig, component_action
+from aiosugar import BaseComponent, ComponentConfig, component_action, component_fallback
 
 
 class Victim(BaseComponent):
@@ -48,3 +48,43 @@ class Crasher(BaseComponent):
 
     def custom_on_activate(self) -> None:
         asyncio.get_running_loop().call_later(0.2, os._exit, 3)
+
+
+class Fragile(BaseComponent):
+    """Its event action raises; its fallbacks are its own methods, recorded in ``calls``."""
+
+    def __init__(self, name: str = "fragile") -> None:
+        super().__init__(name, config=ComponentConfig(run_type="event"))
+        self.calls: list[str] = []
+
+    @component_action
+    async def explode(self, value: float) -> None:
+        raise ValueError(f"cannot handle {value}")
+
+    @component_action
+    def break_component(self) -> None:
+        self.health_status.set_fail_component()
+
+    @component_fallback
+    def heal(self) -> bool:
+        self.calls.append("heal")
+        return True
+
+    @component_fallback
+    def fail_a(self) -> bool:
+        self.calls.append("a")
+        return False
+
+    @component_fallback
+    def fail_b(self) -> None:
+        self.calls.append("b")
+        raise RuntimeError("b does not help either")
+
+    @component_fallback
+    def give_up(self) -> None:
+        self.calls.append("giveup")
+
+    @component_action
+    def report(self) -> dict[str, object]:
+        return {"calls": self.calls, "healthy": self.health_status.is_healthy,
+                "gave_up": self.fallbacks_state.gave_up}

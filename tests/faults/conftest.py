@@ -36,10 +36,11 @@ def leaves_nothing_behind() -> Iterator[None]:
 
 
 @pytest.fixture
-def record(request: pytest.FixtureRequest) -> Callable[[bool, float | None], None]:
-    """``record(recovered, seconds)``: one line of the fault report, when one is being made."""
+def record(request: pytest.FixtureRequest) -> Callable[[bool | str, float | None], None]:
+    """``record(recovered, seconds)``: one line of the fault report, when one is being made
+    (``recovered``: True, False, or what the scenario does instead, e.g. "gave up")."""
 
-    def write(recovered: bool, seconds: float | None) -> None:
+    def write(recovered: bool | str, seconds: float | None) -> None:
         path = os.environ.get(REPORT_ENV)
         if path:
             with open(path, "a") as report:

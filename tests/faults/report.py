@@ -1,8 +1,8 @@
 """Run the fault scenarios three times in a row and print the README's table.
 
 ``python -m tests.faults.report [--runs 3]`` (from the repository root): each run is a full
-``pytest tests/faults``; a scenario counts as recovered when it passed in every run, and its time
-to recover is the median of what the runs recorded.
+``pytest tests/faults``; a scenario's outcome is what every run recorded (or how many runs did),
+and its time to recover is the median of the runs'.
 """
 
 import argparse
@@ -31,20 +31,28 @@ def main() -> int:
             with open(path) as report:
                 lines = [json.loads(line) for line in report]
     seconds: dict[str, list[float]] = defaultdict(list)
-    passed: dict[str, int] = defaultdict(int)
+    outcomes: dict[str, list[object]] = defaultdict(list)
     for line in lines:
-        passed[line["scenario"]] += bool(line["recovered"])
+        outcomes[line["scenario"]].append(line["recovered"])
         if line["seconds"] is not None:
             seconds[line["scenario"]].append(line["seconds"])
     print(f"{runs} runs in a row: pytest exit codes {codes}\n")
-    print("| scenario | recovered (all runs) | time to recover, median of runs (s) |")
+    print("| scenario | recovered | time, median of runs (s) |")
     print("|---|---|---|")
-    for scenario in sorted(passed):
+    for scenario, recorded in sorted(outcomes.items()):
         times = seconds.get(scenario)
         median = f"{statistics.median(times):.2f}" if times else "-"
-        recovered = "yes" if passed[scenario] == runs else f"{passed[scenario]}/{runs}"
-        print(f"| {scenario} | {recovered} | {median} |")
+        print(f"| {scenario} | {_outcome(recorded, runs)} | {median} |")
     return max(codes, default=1)
+
+
+def _outcome(recorded: list[object], runs: int) -> str:
+    """``yes`` / ``no`` / the scenario's own word when every run agrees, else how many runs did."""
+    first = recorded[0]
+    label = ("yes" if first else "no") if isinstance(first, bool) else str(first)
+    if len(recorded) == runs and all(r == first for r in recorded):
+        return label
+    return f"{label} in {len(recorded)}/{runs}"
 
 
 if __name__ == "__main__":

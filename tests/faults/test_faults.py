@@ -9,13 +9,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from aiosugar_interfaces.msg import ComponentStatus
 from aiosugar_interfaces.srv import ExecuteMethod
 from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
 
-from aiosugar import Action, Event, Launcher, Topic
+from aiosugar import Action, ComponentFallbacks, Event, Fallback, Launcher, RemoteActionError, Topic
 
-from .components import Crasher, Victim
+from .components import Crasher, Fragile, Victim
 
 LEVEL = Topic("level", "Float32")
 BURST_SIZE = 100_000
@@ -186,3 +187,53 @@ async def test_a_crash_loop_is_given_up_after_max_retries_with_a_launcher_event(
         assert launcher._processes.attempts("crasher") == 2
     assert run.ok and gave_up == [["crasher"]]
     record(True, seconds)
+
+
+async def report_when(launcher: Launcher, fragile: Fragile, done: Callable[[dict], bool]) -> dict:
+    """The component's report once ``done(report)`` holds (20 s at most)."""
+    async with asyncio.timeout(20):
+        while not done(report := await launcher.execute(Action(fragile.report))):
+            await asyncio.sleep(0.05)
+    return report
+
+
+async def test_an_action_that_raises_is_an_error_outcome_a_failure_then_healed(peer, record) -> None:
+    fragile = Fragile()
+    fragile.fallbacks = ComponentFallbacks(on_algorithm_fail=Fallback(Action(fragile.heal)))
+    low = Event(LEVEL.msg.data < 10.0, handle_once=True, name="low")
+    launcher = Launcher()
+    launcher.add_pkg([fragile], multiprocessing=True,
+                     events_actions={low: Action(fragile.explode, args=(LEVEL.msg.data,))})
+    async with launcher:
+        statuses = launcher.monitor.node.subscribe("/fragile/status", ComponentStatus, 10)
+        run = asyncio.ensure_future(launcher.wait_for(low, 30, owner="fragile"))
+        await asyncio.sleep(0)
+        peer("level.py", "/level", "3.0")
+        (outcome,) = (await run).outcomes
+        assert isinstance(outcome.error, RemoteActionError) and outcome.error.kind == "ValueError"
+        failed = time.monotonic()
+        async with asyncio.timeout(20):
+            async for status in statuses:
+                if status.status == ComponentStatus.STATUS_FAILURE_ALGORITHM_LEVEL:
+                    assert list(status.src_algorithms) == [outcome.action]
+                    break
+        report = await report_when(launcher, fragile, lambda r: r["healthy"] and r["calls"])
+        healed = time.monotonic() - failed
+    assert report["calls"] == ["heal"]
+    record(True, healed)
+
+
+async def test_a_fallback_that_always_fails_runs_its_exact_sequence_then_gives_up(record) -> None:
+    fragile = Fragile()
+    fragile.fallbacks = ComponentFallbacks(
+        on_component_fail=Fallback([Action(fragile.fail_a), Action(fragile.fail_b)], max_retries=2),
+        on_giveup=Action(fragile.give_up), rate=20.0)
+    launcher = Launcher()
+    launcher.add_pkg([fragile], multiprocessing=True)
+    async with launcher:
+        started = time.monotonic()
+        await launcher.execute(Action(fragile.break_component))
+        report = await report_when(launcher, fragile, lambda r: r["gave_up"] and "giveup" in r["calls"])
+        seconds = time.monotonic() - started
+        assert report["calls"] == ["a", "a", "b", "b", "giveup"] and not report["healthy"]
+    record("gave up, as specified", seconds)  # the failure is never healed
