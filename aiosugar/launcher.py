@@ -44,9 +44,6 @@ PROCESS_GRACE_S = 10.0
 
 
 class Launcher:
-    #: a component process given up on (see ``on_process_fail``): a ``ComponentStatus`` naming it
-    PROCESS_GIVEUP = PROCESS_GIVEUP
-
     """``async with launcher:`` starts the bridge and the Monitor, starts the components (attached
     here, or each in a process of its own), configures and activates those to activate
     (concurrently, within ``activation_timeout`` seconds, default 60), and on exit shuts every
@@ -54,10 +51,16 @@ class Launcher:
     SIGINT/SIGTERM (uvloop when installed). ``config_file`` configures every component that has
     none of its own (its section, over the common ``/**`` one)."""
 
+    #: a component process given up on (see ``on_process_fail``): a ``ComponentStatus`` naming it
+    PROCESS_GIVEUP = PROCESS_GIVEUP
+
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None) -> None:
         self.namespace = namespace
         self.config_file = config_file
+        if activation_timeout is not None and not is_positive_finite(activation_timeout):
+            raise ValueError(f"activation_timeout must be a positive number of seconds, "
+                             f"not {activation_timeout!r}")
         self.activation_timeout = 60.0 if activation_timeout is None else activation_timeout
         self._components: list[BaseComponent] = []
         self._to_activate: list[BaseComponent] = []
