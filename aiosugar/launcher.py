@@ -41,6 +41,8 @@ log = logging.getLogger("aiosugar.launcher")
 
 #: seconds a component process gets to shut down before it is signalled
 PROCESS_GRACE_S = 10.0
+#: seconds a first call to a new process waits before it is sent again
+_PING_TIMEOUT_S = 0.5
 
 
 class Launcher:
@@ -156,7 +158,7 @@ class Launcher:
                      self._log_levels.get(component.node_name)))
                  for component in self._components if component.node_name in self._in_child}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
-                                             self.activation_timeout)
+                                             self.activation_timeout, ready=self._answering)
         bridge = self._bridge = Bridge()
         await bridge.start()
         try:
@@ -223,6 +225,23 @@ class Launcher:
                 topic = resolve_name("~/action_trace", self.namespace or "/", name)
                 events = {event.id: (event, len(actions)) for event, actions in routed[name]}
                 self._remote_runs[name] = RemoteRuns(self._monitor.node, topic, events)
+
+    async def _answering(self, name: str) -> None:
+        """Until the new process answers on ``execute_method``: Fast DDS drops a response to a
+        client whose reader the (new) server has not matched yet, so a first call made at once
+        could wait forever. An empty name is refused at once, so this is a harmless ping."""
+        assert self._monitor is not None
+        while True:
+            try:
+                await self._monitor.node.call(self._execute_clients[name], ExecuteMethod.Request(),
+                                              timeout=_PING_TIMEOUT_S)
+                return
+            except TimeoutError:
+                process = self._processes[name]
+                if process.returncode is not None:
+                    raise ProcessExitedError(f"component '{name}' {process.how_it_ended} "
+                                             "before it answered") from None
+                log.debug("component '%s' not answering execute_method yet", name)
 
     async def _attach(self, component: BaseComponent, routed: list[tuple[Event, list[Action]]]) -> None:
         assert self._bridge is not None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Awaitable, Callable
 from typing import Any
 
 from aiosugar_interfaces.msg import ComponentStatus
@@ -33,12 +34,15 @@ class ComponentProcesses:
     """One ``ComponentProcess`` per multiprocess component, by name, and their supervision."""
 
     def __init__(self, specs: dict[str, bytes], policy: RespawnPolicy | None = None,
-                 liveness_timeout: float | None = None, start_timeout: float = 60.0) -> None:
+                 liveness_timeout: float | None = None, start_timeout: float = 60.0,
+                 ready: Callable[[str], Awaitable[None]] | None = None) -> None:
+        """``ready(name)`` is awaited after each spawn, before the process counts as started."""
         self._processes = {name: ComponentProcess(name, spec, on_exit=self._exited)
                            for name, spec in specs.items()}
         self._policy = policy
         self._liveness_timeout = liveness_timeout
         self._start_timeout = start_timeout
+        self._ready = ready
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
@@ -70,6 +74,8 @@ class ComponentProcesses:
     async def spawn(self, name: str) -> None:
         """Start ``name``'s process; return once its component is attached."""
         await self._processes[name].spawn()
+        if self._ready is not None:
+            await self._ready(name)
         if self._liveness is not None:
             self._liveness.watch(name)
         if self._respawner is not None:
