@@ -7,38 +7,13 @@ from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
 from std_msgs.msg import Bool, Float32
 
-from aiosugar import Action, BaseComponent, Event, Launcher, Topic, actions, component_action
+from aiosugar import Action, BaseComponent, Event, Launcher, Topic, actions
 
+from .test_flows import Recipe, Worker
 from .waiting import matched
 
 LEVEL = Topic("level", "Float32")
 ALARM = Topic("alarm", "Bool")
-
-
-class Worker(BaseComponent):
-    def __init__(self, name: str = "worker") -> None:
-        super().__init__(name)
-        self.values: list[float] = []
-
-    @component_action
-    async def on_value(self, value: float) -> float:
-        self.values.append(value)
-        return value * 2
-
-
-class Recipe:
-    """Recipe-side actions and callable conditions."""
-
-    def __init__(self) -> None:
-        self.levels: list[float] = []
-        self.ready = False
-
-    async def note_level(self, level: float) -> str:
-        self.levels.append(level)
-        return f"level {level}"
-
-    def is_ready(self) -> bool:
-        return self.ready
 
 
 @pytest.fixture

@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import pytest
-from aiosugar_interfaces.srv import ExecuteMethod
 
 from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm
 
@@ -69,34 +68,6 @@ async def test_unserialisable_input_is_refused_before_anything_is_spawned() -> N
     with pytest.raises(TypeError, match="is a component action; it cannot be a condition"):
         Event(worker.seen)
     assert children(os.getpid()) == before
-
-
-async def test_execute_method_bad_input_is_answered_and_the_process_keeps_serving(ros) -> None:
-    probe = ros.create_node("probe")
-    client = probe.client(ExecuteMethod, "/worker/execute_method")
-    worker = Worker()
-    launcher = Launcher()
-    launcher.add_pkg([worker], multiprocessing=True)
-
-    async def call(name: str, kwargs_json: str) -> ExecuteMethod.Response:
-        return await probe.call(client, ExecuteMethod.Request(name=name, kwargs_json=kwargs_json), timeout=10)
-
-    async with launcher:
-        unknown = await call("nope", "{}")
-        assert not unknown.success and "does not have a method" in unknown.error_msg
-        undecorated = await call("attach", "{}")
-        assert not undecorated.success and "decorated with @component_action" in undecorated.error_msg
-        broken = await call("on_value", "{not json")
-        assert not broken.success and "invalid kwargs_json" in broken.error_msg
-        listed = await call("on_value", "[1, 2]")
-        assert not listed.success and "expected a JSON object" in listed.error_msg
-        wrong = await call("on_value", '{"volume": 3}')
-        assert not wrong.success and "TypeError" in wrong.error_msg
-        good = await call("on_value", '{"value": 2.5}')
-        assert good.success and good.response_json == "5.0"
-        assert await launcher.execute(Action(worker.seen)) == [2.5]
-        refused = await call("start", "")  # a lifecycle action through the service works too
-        assert refused.success
 
 
 def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:

@@ -110,11 +110,17 @@ async def test_bad_execute_method_requests_are_refused_and_it_keeps_serving(ros,
         return await probe.call(client, ExecuteMethod.Request(name=name, kwargs_json=kwargs_json), timeout=20)
 
     async with launcher:
-        assert not (await call("on_value", "{'value': 1}")).success          # malformed JSON
-        assert not (await call("does_not_exist", "{}")).success
-        huge = await call("on_value", json.dumps({"value": 1.0, "padding": "x" * 1_000_000}))
-        assert not huge.success and "padding" in huge.error_msg               # 1 MB, unexpected argument
+        refusals = {("on_value", "{'value': 1}"): "invalid kwargs_json",       # malformed JSON
+                    ("on_value", "[1, 2]"): "expected a JSON object",
+                    ("does_not_exist", "{}"): "does not have a method",
+                    ("attach", "{}"): "decorated with @component_action",     # not an action
+                    ("on_value", '{"volume": 3}'): "TypeError",
+                    ("on_value", json.dumps({"value": 1.0, "padding": "x" * 1_000_000})): "padding"}  # 1 MB
+        for (name, kwargs_json), reason in refusals.items():
+            response = await call(name, kwargs_json)
+            assert not response.success and reason in response.error_msg, (name, response.error_msg)
         assert (await call("on_value", '{"value": 2.0}')).response_json == "2.0"
+        assert await launcher.execute(Action(victim.seen)) == [2.0]
         state = await probe.call(states, GetState.Request(), timeout=10)
         assert state.current_state.id == State.PRIMARY_STATE_ACTIVE
     record(True, None)
