@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections.abc import Awaitable, Callable
+import os
+from collections.abc import Awaitable, Callable, Coroutine
 from typing import Any
 
+import anyio
 from aiosugar_interfaces.msg import ComponentStatus
 
+from . import _shm
 from .liveness import Liveness
 from .respawn import Respawner, RespawnPolicy
 from .ros.abc import RosNode
@@ -46,6 +49,7 @@ class ComponentProcesses:
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
+        #: kills and port snapshots under way (awaited on close)
         self._kills: set[asyncio.Task[None]] = set()
         #: shared-memory files of killed processes that live participants still mapped
         self.leftovers: set[str] = set()
@@ -92,6 +96,8 @@ class ComponentProcesses:
     def _exited(self, process: ComponentProcess) -> None:
         if self._liveness is not None:
             self._liveness.unwatch(process.name)
+        if process.returncode != 0:
+            self._track(self._note_ports())
         if self._respawner is None:
             return
         if process.returncode == 0:
@@ -99,13 +105,21 @@ class ComponentProcesses:
             return
         self._respawner.failed(process.name, process.how_it_ended)
 
+    async def _note_ports(self) -> None:
+        """A child that died uncleanly held the ports of every participant it talked to; this
+        process talks to the same ones, so what it maps now is what to sweep at the end."""
+        self.leftovers |= await anyio.to_thread.run_sync(_shm.files_of, os.getpid())
+
+    def _track(self, work: Coroutine[Any, Any, None]) -> None:
+        task = asyncio.get_running_loop().create_task(work)
+        self._kills.add(task)
+        task.add_done_callback(self._kills.discard)
+
     def _silent(self, name: str) -> None:
         assert self._liveness is not None
         log.error("component '%s' sent no heartbeat for %g s: unresponsive, killing its process", name,
                   self._liveness.deadline)
-        task = asyncio.get_running_loop().create_task(self._processes[name].kill())
-        self._kills.add(task)
-        task.add_done_callback(self._kills.discard)
+        self._track(self._processes[name].kill())
 
     async def _respawn(self, name: str) -> None:
         old = self._processes[name]
@@ -131,6 +145,10 @@ class ComponentProcesses:
         if self._liveness is not None:
             self._liveness.close()
         await asyncio.gather(*self._kills, return_exceptions=True)
+        if self.leftovers:  # a child died uncleanly: the ports the others use may be stuck too
+            for process in self._processes.values():
+                if process.pid is not None and process.returncode is None:
+                    self.leftovers |= await anyio.to_thread.run_sync(_shm.files_of, process.pid)
         names = list(self._processes)
         results = await asyncio.gather(*(self._processes[name].close(grace) for name in names),
                                        return_exceptions=True)

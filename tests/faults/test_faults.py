@@ -51,7 +51,7 @@ async def test_sigkill_mid_run_respawns_and_routed_events_fire_again(peer, recor
                      events_actions={low: Action(victim.on_value, args=(LEVEL.msg.data,))})
     launcher.on_process_fail(max_retries=3, backoff=0.1)
     async with launcher:
-        peer("level.py", "/level", "3.0")
+        level = peer("level.py", "/level", "3.0")
         assert (await launcher.wait_for(low, 30, owner="victim")).results == [3.0]
         old = launcher._processes["victim"]
         os.kill(old.pid, signal.SIGKILL)
@@ -62,6 +62,10 @@ async def test_sigkill_mid_run_respawns_and_routed_events_fire_again(peer, recor
         recovery = time.monotonic() - killed
         assert (await launcher.wait_for(low, 30, owner="victim")).results == [3.0]  # after recovery
         assert launcher._processes["victim"].pid != old.pid and old.how_it_ended == "was killed by SIGKILL"
+        # The killed child never released the ports it used, so their owners cannot delete them:
+        # the peer and then the launcher sweep them once nobody maps them, peer first (it maps
+        # the launcher's ports, the launcher maps the peer's).
+        level.stop()
     record(True, recovery)
 
 
