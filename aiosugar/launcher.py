@@ -42,7 +42,7 @@ log = logging.getLogger("aiosugar.launcher")
 #: seconds a component process gets to shut down before it is signalled
 PROCESS_GRACE_S = 10.0
 #: seconds a first call to a new process waits before it is sent again
-_PING_TIMEOUT_S = 0.5
+_PING_TIMEOUT_S = 0.25
 
 
 class Launcher:
@@ -178,7 +178,7 @@ class Launcher:
                 raise TimeoutError(f"component processes not started within {self.activation_timeout} s: "
                                    f"{', '.join(late)}") from None
             await self._monitor.__aenter__()
-            await self._activate(self._to_activate)
+            await asyncio.gather(self._activate(self._to_activate), self._all_answering())
         except BaseException:
             await self.__aexit__(None, None, None)
             raise
@@ -225,6 +225,14 @@ class Launcher:
                 topic = resolve_name("~/action_trace", self.namespace or "/", name)
                 events = {event.id: (event, len(actions)) for event, actions in routed[name]}
                 self._remote_runs[name] = RemoteRuns(self._monitor.node, topic, events)
+
+    async def _all_answering(self) -> None:
+        try:
+            async with asyncio.timeout(self.activation_timeout):
+                await asyncio.gather(*(self._answering(name) for name in self._processes))
+        except TimeoutError:
+            raise TimeoutError(f"component processes not answering execute_method within "
+                               f"{self.activation_timeout} s") from None
 
     async def _answering(self, name: str) -> None:
         """Until the new process answers on ``execute_method``: Fast DDS drops a response to a

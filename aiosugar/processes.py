@@ -39,7 +39,8 @@ class ComponentProcesses:
     def __init__(self, specs: dict[str, bytes], policy: RespawnPolicy | None = None,
                  liveness_timeout: float | None = None, start_timeout: float = 60.0,
                  ready: Callable[[str], Awaitable[None]] | None = None) -> None:
-        """``ready(name)`` is awaited after each spawn, before the process counts as started."""
+        """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
+        back (the launcher's own bringup awaits it beside its activation phase)."""
         self._processes = {name: ComponentProcess(name, spec, on_exit=self._exited)
                            for name, spec in specs.items()}
         self._policy = policy
@@ -78,8 +79,6 @@ class ComponentProcesses:
     async def spawn(self, name: str) -> None:
         """Start ``name``'s process; return once its component is attached."""
         await self._processes[name].spawn()
-        if self._ready is not None:
-            await self._ready(name)
         if self._liveness is not None:
             self._liveness.watch(name)
         if self._respawner is not None:
@@ -123,15 +122,22 @@ class ComponentProcesses:
 
     async def _respawn(self, name: str) -> None:
         old = self._processes[name]
-        await old.close(0.0)  # reap it, and its shared memory if it was killed
-        self.leftovers |= old.leftovers
         new = ComponentProcess(name, old.spec, on_exit=self._exited)
         self._processes[name] = new
+        self._track(self._reap(old))  # beside the new one: its shared-memory sweep takes a while
         async with asyncio.timeout(self._start_timeout):
             await self.spawn(name)
-            if old.last_state == "active" and not await new.start():
+            waits = [new.start()] if old.last_state == "active" else []
+            if self._ready is not None:
+                waits.append(self._ready(name))
+            results = await asyncio.gather(*waits)
+            if waits and old.last_state == "active" and not results[0]:
                 raise RuntimeError("it did not become ACTIVE again")
         log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
+
+    async def _reap(self, old: ComponentProcess) -> None:
+        await old.close(0.0)  # it has exited: its last output, and its shared memory if it was killed
+        self.leftovers |= old.leftovers
 
     def _give_up(self, name: str, why: str) -> None:
         self._giveup.publish(ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
