@@ -243,6 +243,7 @@ class Launcher:
             try:
                 await self._monitor.node.call(self._execute_clients[name], ExecuteMethod.Request(),
                                               timeout=_PING_TIMEOUT_S)
+                self._processes[name].answering.set()
                 return
             except TimeoutError:
                 process = self._processes[name]
@@ -372,9 +373,9 @@ class Launcher:
     async def _execute_remote(self, name: str, action: Action, timeout: float | None) -> Any:
         assert self._monitor is not None
         request = execute_method.request_for(action)
-        node = self._monitor.node
-        call = asyncio.ensure_future(node.call(self._execute_clients[name], request, timeout=timeout))
-        exited = asyncio.ensure_future(self._processes[name].exited())
+        process = self._processes[name]
+        call = asyncio.ensure_future(self._call_when_answering(process, request, timeout))
+        exited = asyncio.ensure_future(process.exited())
         try:
             await asyncio.wait({call, exited}, return_when=asyncio.FIRST_COMPLETED)
         finally:
@@ -383,6 +384,13 @@ class Launcher:
             call.cancel()
             raise ProcessExitedError(f"component '{name}' exited while running '{action.name}'")
         return execute_method.result_of(call.result(), name, request.name)
+
+    async def _call_when_answering(self, process: Any, request: ExecuteMethod.Request,
+                                   timeout: float | None) -> ExecuteMethod.Response:
+        """Send ``request`` once the process has answered a ping (see ``_answering``)."""
+        assert self._monitor is not None
+        await process.answering.wait()  # raced with the process's exit by the caller
+        return await self._monitor.node.call(self._execute_clients[process.name], request, timeout=timeout)
 
     def bringup(self) -> None:
         """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the

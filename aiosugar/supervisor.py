@@ -42,6 +42,8 @@ class ComponentProcess:
         self.on_exit = on_exit
         #: the last lifecycle state the child reported before it ended
         self.last_state = "spawning"
+        #: set once it answered on execute_method (the launcher's ping): calls wait for it
+        self.answering = asyncio.Event()
         self._proc: asyncio.subprocess.Process | None = None
         self._state = "spawning"
         self._attached = asyncio.Event()

@@ -17,7 +17,10 @@ REPORT_ENV = "AIOSUGAR_FAULTS_REPORT"
 def children(pid: int) -> set[int]:
     found: set[int] = set()
     for task in Path(f"/proc/{pid}/task").iterdir():
-        found |= {int(child) for child in (task / "children").read_text().split()}
+        try:
+            found |= {int(child) for child in (task / "children").read_text().split()}
+        except FileNotFoundError:  # a thread that just ended
+            continue
     return found
 
 
