@@ -12,21 +12,11 @@ import pytest
 
 from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm
 
+from .processes import children
 from .test_flows import Worker
 
 RECIPES = Path(__file__).parent / "recipes"
 LEVEL = Topic("level", "Float32")
-
-
-def children(pid: int) -> set[int]:
-    """The child processes of ``pid`` (from /proc)."""
-    found: set[int] = set()
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        try:
-            found |= {int(child) for child in (task / "children").read_text().split()}
-        except FileNotFoundError:  # a thread that just ended
-            continue
-    return found
 
 
 def alive(pid: int) -> bool:

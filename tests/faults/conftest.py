@@ -5,23 +5,14 @@ import json
 import os
 import time
 from collections.abc import Callable, Iterator
-from pathlib import Path
 
 import pytest
 
 from aiosugar import _shm
 
+from ..processes import children
+
 REPORT_ENV = "AIOSUGAR_FAULTS_REPORT"
-
-
-def children(pid: int) -> set[int]:
-    found: set[int] = set()
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        try:
-            found |= {int(child) for child in (task / "children").read_text().split()}
-        except FileNotFoundError:  # a thread that just ended
-            continue
-    return found
 
 
 @pytest.fixture(autouse=True)
