@@ -50,8 +50,8 @@ class ComponentProcesses:
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
-        #: kills and port snapshots under way (awaited on close)
-        self._kills: set[asyncio.Task[None]] = set()
+        #: kills, reaps and port snapshots under way (awaited on close)
+        self._background: set[asyncio.Task[None]] = set()
         #: shared-memory files of killed processes that live participants still mapped
         self.leftovers: set[str] = set()
 
@@ -111,8 +111,8 @@ class ComponentProcesses:
 
     def _track(self, work: Coroutine[Any, Any, None]) -> None:
         task = asyncio.get_running_loop().create_task(work)
-        self._kills.add(task)
-        task.add_done_callback(self._kills.discard)
+        self._background.add(task)
+        task.add_done_callback(self._background.discard)
 
     def _silent(self, name: str) -> None:
         assert self._liveness is not None
@@ -150,7 +150,7 @@ class ComponentProcesses:
             await self._respawner.aclose()
         if self._liveness is not None:
             self._liveness.close()
-        await asyncio.gather(*self._kills, return_exceptions=True)
+        await asyncio.gather(*self._background, return_exceptions=True)
         if self.leftovers:  # a child died uncleanly: the ports the others use may be stuck too
             for process in self._processes.values():
                 if process.pid is not None and process.returncode is None:
