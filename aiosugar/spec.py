@@ -42,8 +42,12 @@ class ProcessSpec:
 
 def encode(spec: ProcessSpec) -> bytes:
     """The frames to write to the child's stdin; ``ValueError`` naming what cannot be sent."""
-    check_serialisable(spec)
-    payload = pickle.dumps(spec, protocol=pickle.HIGHEST_PROTOCOL)
+    try:
+        payload = pickle.dumps(spec, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, TypeError, AttributeError) as exc:
+        check_serialisable(spec)  # names the culprit; only when the whole spec does not pickle
+        raise ValueError(f"the spec of component '{getattr(spec.component, 'node_name', spec.component)}' "
+                         f"cannot be sent to its process: {exc}") from exc
     header = {"sys_path": list(sys.path), "main": _main_reference() if b"__main__" in payload else {}}
     return _frame(json.dumps(header).encode()) + _frame(payload)
 
