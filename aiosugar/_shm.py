@@ -12,6 +12,8 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
+import anyio
+
 SHM_DIR = "/dev/shm"
 _PREFIX = "fastrtps_"
 
@@ -26,6 +28,16 @@ def files_of(pid: int) -> set[str]:
         if name.startswith(_PREFIX + "port") and not name.endswith("_el"):
             found |= {f"{path}_el", os.path.join(SHM_DIR, f"sem.{name}_mutex")}
     return found
+
+
+async def snapshot(pid: int) -> set[str]:
+    """``files_of(pid)``, read in a worker thread (it walks /proc)."""
+    return await anyio.to_thread.run_sync(files_of, pid)
+
+
+async def sweep(paths: Iterable[str]) -> list[str]:
+    """``remove_orphans(paths)``, in a worker thread (it reads every process's maps)."""
+    return await anyio.to_thread.run_sync(remove_orphans, paths)
 
 
 def _mapped_or_open(pid: int) -> set[str]:

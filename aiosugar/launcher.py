@@ -17,7 +17,6 @@ import signal
 from collections.abc import Awaitable, Iterable, Sequence
 from typing import Any
 
-import anyio
 from aiosugar_interfaces.srv import ExecuteMethod
 
 from . import _shm, execute_method, spec
@@ -301,12 +300,12 @@ class Launcher:
             if leftovers:
                 # a killed child never released the ports it used, so their owners (this process
                 # among them) cannot delete them on close: sweep what we mapped once we are closed
-                leftovers |= await anyio.to_thread.run_sync(_shm.files_of, os.getpid())
+                leftovers |= await _shm.snapshot(os.getpid())
             if self._bridge is not None:
                 bridge, self._bridge = self._bridge, None
                 await bridge.aclose()
             if leftovers:
-                removed = await anyio.to_thread.run_sync(_shm.remove_orphans, leftovers)
+                removed = await _shm.sweep(leftovers)
                 log.info("removed %d shared-memory file(s) left by killed component processes", len(removed))
 
     def _waits(self, event: Event, timeout: float | None, owner: str | None) -> list[Awaitable[EventRun]]:

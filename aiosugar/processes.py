@@ -16,7 +16,6 @@ import os
 from collections.abc import Awaitable, Callable, Coroutine
 from typing import Any
 
-import anyio
 from aiosugar_interfaces.msg import ComponentStatus
 
 from . import _shm
@@ -107,7 +106,7 @@ class ComponentProcesses:
     async def _note_ports(self) -> None:
         """A child that died uncleanly held the ports of every participant it talked to; this
         process talks to the same ones, so what it maps now is what to sweep at the end."""
-        self.leftovers |= await anyio.to_thread.run_sync(_shm.files_of, os.getpid())
+        self.leftovers |= await _shm.snapshot(os.getpid())
 
     def _track(self, work: Coroutine[Any, Any, None]) -> None:
         task = asyncio.get_running_loop().create_task(work)
@@ -154,7 +153,7 @@ class ComponentProcesses:
         if self.leftovers:  # a child died uncleanly: the ports the others use may be stuck too
             for process in self._processes.values():
                 if process.pid is not None and process.returncode is None:
-                    self.leftovers |= await anyio.to_thread.run_sync(_shm.files_of, process.pid)
+                    self.leftovers |= await _shm.snapshot(process.pid)
         names = list(self._processes)
         results = await asyncio.gather(*(self._processes[name].close(grace) for name in names),
                                        return_exceptions=True)

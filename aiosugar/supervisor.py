@@ -19,8 +19,6 @@ import sys
 from collections.abc import Callable
 from typing import Any, TextIO
 
-import anyio
-
 from . import _control, _shm
 from .errors import ProcessExitedError
 
@@ -98,7 +96,7 @@ class ComponentProcess:
             attached.cancel()
         if not self._attached.is_set():
             raise ProcessExitedError(self._exit_text("before its component was attached"))
-        self._shm = await anyio.to_thread.run_sync(_shm.files_of, self._proc.pid)
+        self._shm = await _shm.snapshot(self._proc.pid)
 
     async def exited(self) -> int:
         """Wait for the process to end; its exit code."""
@@ -143,7 +141,7 @@ class ComponentProcess:
         for signum, wait in ((None, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, None)):
             if signum is not None and proc.returncode is None:
                 if signum == signal.SIGKILL:
-                    self._shm |= await anyio.to_thread.run_sync(_shm.files_of, proc.pid)
+                    self._shm |= await _shm.snapshot(proc.pid)
                 log.warning("component '%s' (pid %d) still running: sending %s", self.name, proc.pid,
                             signal.Signals(signum).name)
                 with contextlib.suppress(ProcessLookupError):
@@ -154,7 +152,7 @@ class ComponentProcess:
         await asyncio.gather(*self._tasks, return_exceptions=True)  # its last output and replies
         code = exited.result()
         if code != 0 and self._shm:  # killed, or crashed without closing its participant
-            removed = await anyio.to_thread.run_sync(_shm.remove_orphans, self._shm)
+            removed = await _shm.sweep(self._shm)
             if removed:
                 log.info("component '%s' %s: removed %d shared-memory file(s)", self.name, self.how_it_ended,
                          len(removed))
@@ -216,7 +214,7 @@ class ComponentProcess:
         """SIGKILL it now (a hung process): its end is then handled as any unexpected exit."""
         if self._proc is None or self._proc.returncode is not None:
             return
-        self._shm |= await anyio.to_thread.run_sync(_shm.files_of, self._proc.pid)
+        self._shm |= await _shm.snapshot(self._proc.pid)
         with contextlib.suppress(ProcessLookupError):
             self._proc.kill()
 
