@@ -4,7 +4,7 @@ for which failure, the loop never blocked, pickling, and the same behaviour in a
 import asyncio
 import pickle
 import threading
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator
 
 import anyio
 import pytest
@@ -25,15 +25,11 @@ from aiosugar import (
     component_fallback,
 )
 
+from .waiting import until
+
 #: attempts 5 ms apart: the sequences run quickly (the default is 1 Hz)
 RATE = 200.0
 EVENT_ONLY = ComponentConfig(run_type="event", status_rate=20.0)
-
-
-async def until(predicate: Callable[[], bool], timeout: float = 10.0) -> None:
-    async with asyncio.timeout(timeout):
-        while not predicate():
-            await asyncio.sleep(0.005)
 
 
 def scripted(calls: list[str], name: str, results: list[object], is_async: bool = False) -> Action:

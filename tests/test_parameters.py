@@ -11,6 +11,7 @@ from std_srvs.srv import Trigger
 from aiosugar import Action, ComponentConfig, Event, Launcher, actions
 
 from .test_flows import Worker
+from .waiting import until
 
 
 class Parameters:
@@ -35,12 +36,6 @@ class Parameters:
         return response.results[0].successful, response.results[0].reason
 
 
-async def eventually(check, timeout: float = 10.0) -> None:
-    async with asyncio.timeout(timeout):
-        while not check():
-            await asyncio.sleep(0.01)
-
-
 async def test_config_fields_are_ros_parameters_read_and_set_by_the_standard_services(ros) -> None:
     params = Parameters(ros, "worker")
     worker = Worker()
@@ -49,7 +44,7 @@ async def test_config_fields_are_ros_parameters_read_and_set_by_the_standard_ser
     async with launcher:
         assert await params.get("loop_rate") == 100.0 and await params.get("run_type") == "timed"
         assert await params.set_double("loop_rate", 5.0) == (True, "")
-        await eventually(lambda: worker.config.loop_rate == 5.0)
+        await until(lambda: worker.config.loop_rate == 5.0)
         ok, reason = await params.set_double("loop_rate", -1.0)
         assert not ok and "loop_rate must be a number within" in reason
         assert worker.config.loop_rate == 5.0

@@ -16,24 +16,13 @@ from lifecycle_msgs.srv import GetState
 
 from aiosugar import Action, ComponentFallbacks, Event, Fallback, Launcher, RemoteActionError, Topic
 
+from ..waiting import until
 from .components import Crasher, Fragile, Victim
 
 LEVEL = Topic("level", "Float32")
 BURST_SIZE = 100_000
 #: reliable, and deep enough at both ends that no message is overwritten before it is taken
 BURST = Topic("burst", "Float64", qos_profile=BURST_SIZE)
-
-
-async def until(check: Callable[[], bool], timeout: float, what: str) -> float:
-    """Seconds until ``check()`` holds (raises ``TimeoutError`` naming ``what``)."""
-    start = time.monotonic()
-    try:
-        async with asyncio.timeout(timeout):
-            while not check():
-                await asyncio.sleep(0.005)
-    except TimeoutError:
-        raise TimeoutError(f"{what} within {timeout} s") from None
-    return time.monotonic() - start
 
 
 def vm_kib(pid: int, field: str) -> int:
