@@ -19,6 +19,7 @@ from typing import Any
 from aiosugar_interfaces.msg import ComponentStatus
 
 from . import _shm
+from .errors import ProcessExitedError
 from .liveness import Liveness
 from .respawn import Respawner, RespawnPolicy
 from .ros.abc import RosNode
@@ -124,14 +125,20 @@ class ComponentProcesses:
         new = ComponentProcess(name, old.spec, on_exit=self._exited)
         self._processes[name] = new
         self._track(self._reap(old))  # beside the new one: its shared-memory sweep takes a while
-        async with asyncio.timeout(self._start_timeout):
-            await self.spawn(name)
-            waits = [new.start()] if old.last_state == "active" else []
-            if self._ready is not None:
-                waits.append(self._ready(name))
-            results = await asyncio.gather(*waits)
-            if waits and old.last_state == "active" and not results[0]:
-                raise RuntimeError("it did not become ACTIVE again")
+        try:
+            async with asyncio.timeout(self._start_timeout):
+                await self.spawn(name)
+                waits = [new.start()] if old.last_state == "active" else []
+                if self._ready is not None:
+                    waits.append(self._ready(name))
+                results = await asyncio.gather(*waits)
+                if waits and old.last_state == "active" and not results[0]:
+                    raise RuntimeError("it did not become ACTIVE again")
+        except ProcessExitedError:
+            # the new process died while starting: its exit was reported like any other, so
+            # this failure is already counted (counting it again ran two respawns at once)
+            log.debug("component '%s' died while being respawned", name)
+            return
         log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
 
     async def _reap(self, old: ComponentProcess) -> None:
