@@ -61,6 +61,29 @@ def _mapped_or_open(pid: int) -> set[str]:
     return found
 
 
+def own_segments(paths: Iterable[str]) -> set[str]:
+    """The participant segments (and their lock files) among ``paths`` that the process they
+    were read from owned: an owner holds its segment's ``_el`` lock open; readers map only the
+    segment."""
+    paths = set(paths)
+    return {path for base in paths if (lock := f"{base}_el") in paths and "fastrtps_port" not in base
+            for path in (base, lock)}
+
+
+def remove_segments_of_dead(paths: Iterable[str]) -> list[str]:
+    """Unlink the segments a dead participant owned, even while others still map them: their
+    names are unique to it and never opened again, and a mapping outlives its name (other
+    processes keep their mappings until they exit, so the orphan rule would never apply)."""
+    removed = []
+    for path in sorted(own_segments(paths)):
+        try:
+            os.unlink(path)
+            removed.append(path)
+        except FileNotFoundError:
+            pass
+    return removed
+
+
 def orphans(paths: Iterable[str]) -> set[str]:
     """Those of ``paths`` that exist and that no live process maps or holds open (a port's lock
     and mutex files count as used while the port file is)."""

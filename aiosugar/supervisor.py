@@ -152,7 +152,7 @@ class ComponentProcess:
         await asyncio.gather(*self._tasks, return_exceptions=True)  # its last output and replies
         code = exited.result()
         if code != 0 and self._shm:  # killed, or crashed without closing its participant
-            removed = await _shm.sweep(self._shm)
+            removed = _shm.remove_segments_of_dead(self._shm) + await _shm.sweep(self._shm)
             if removed:
                 log.info("component '%s' %s: removed %d shared-memory file(s)", self.name, self.how_it_ended,
                          len(removed))
