@@ -87,6 +87,7 @@ class JazzyBridge(RosBridge):
             self._keeper.destroy_node()
             self._keeper = None
         context.try_shutdown()
+        context.destroy()  # the participant goes now, not when the garbage collector gets to it
 
     def create_node(self, name: str, namespace: str = "", **node_options: Any) -> JazzyNode:
         thread, inbox = self._running()
