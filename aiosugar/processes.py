@@ -20,6 +20,7 @@ from aiosugar_interfaces.msg import ComponentStatus
 
 from . import _shm
 from .errors import ProcessExitedError
+from .forking import ForkServer
 from .liveness import Liveness
 from .respawn import Respawner, RespawnPolicy
 from .ros.abc import RosNode
@@ -27,6 +28,10 @@ from .supervisor import ComponentProcess
 from .topics import Topic
 
 log = logging.getLogger("aiosugar.launcher")
+
+#: ``exec`` starts every component process from scratch instead of forking it from the
+#: launcher's template process (``fork``, the default; see ``aiosugar.forkserver``)
+SPAWN_ENV = "AIOSUGAR_SPAWN"
 
 #: where a launcher reports a component process it gave up on: a component failure naming it in
 #: ``src_components``, the reason in ``msg`` (relative: it resolves in the launcher's namespace)
@@ -41,8 +46,8 @@ class ComponentProcesses:
                  ready: Callable[[str], Awaitable[None]] | None = None) -> None:
         """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
         back (the launcher's own bringup awaits it beside its activation phase)."""
-        self._processes = {name: ComponentProcess(name, spec, on_exit=self._exited)
-                           for name, spec in specs.items()}
+        self._forkserver = ForkServer() if os.environ.get(SPAWN_ENV, "fork") == "fork" else None
+        self._processes = {name: self._process(name, spec) for name, spec in specs.items()}
         self._policy = policy
         self._liveness_timeout = liveness_timeout
         self._start_timeout = start_timeout
@@ -54,6 +59,10 @@ class ComponentProcesses:
         self._background: set[asyncio.Task[None]] = set()
         #: shared-memory files of killed processes that live participants still mapped
         self.leftovers: set[str] = set()
+
+    def _process(self, name: str, spec: bytes) -> ComponentProcess:
+        launch = None if self._forkserver is None else self._forkserver.spawn
+        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch)
 
     def __contains__(self, name: object) -> bool:
         return name in self._processes
@@ -122,7 +131,7 @@ class ComponentProcesses:
 
     async def _respawn(self, name: str) -> None:
         old = self._processes[name]
-        new = ComponentProcess(name, old.spec, on_exit=self._exited)
+        new = self._process(name, old.spec)
         self._processes[name] = new
         self._track(self._reap(old))  # beside the new one: its shared-memory sweep takes a while
         try:
@@ -166,4 +175,6 @@ class ComponentProcesses:
                                        return_exceptions=True)
         for process in self._processes.values():
             self.leftovers |= process.leftovers
+        if self._forkserver is not None:
+            await self._forkserver.aclose()
         return dict(zip(names, results, strict=True))

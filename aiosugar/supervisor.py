@@ -1,7 +1,8 @@
 """A component in a child process, as the launcher sees it: spawn, state, commands, output, reaping.
 
-The child is ``python -m aiosugar.process`` in a session of its own (a Ctrl-C in the launcher's
-terminal reaches the launcher only, which then shuts the children down in order). Its lifecycle
+The child runs ``aiosugar.process`` in a session of its own (a Ctrl-C in the launcher's terminal
+reaches the launcher only, which then shuts the children down in order), forked from the
+launcher's template process (``aiosugar.forking``) or started from scratch (``exec_process``). Its lifecycle
 state is pushed by the child over the control pipe, so ``lifecycle_state`` is always current
 without a ROS round trip; ``start``/``stop``/``restart`` are commands on that channel. Closing
 its stdin asks it to shut down; the launcher dying closes it too, so no child outlives it.
@@ -16,25 +17,51 @@ import logging
 import os
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Any, TextIO
 
 from . import _control, _shm
 from .errors import ProcessExitedError
+from .forking import ForkedChild
 
 log = logging.getLogger("aiosugar.launcher")
 
 #: lines of a child's output kept for the error message when it dies
 _TAIL_LINES = 30
 
+#: an OS process running ``aiosugar.process``, however it was started
+Child = asyncio.subprocess.Process | ForkedChild
+#: starts one: the process and the read end of its control pipe (the caller's to close)
+Launch = Callable[[], Awaitable[tuple[Child, int]]]
+
+
+async def exec_process() -> tuple[asyncio.subprocess.Process, int]:
+    """``python -m aiosugar.process`` from scratch, in a session of its own."""
+    control_read, control_write = os.pipe()
+    try:
+        proc = await asyncio.create_subprocess_exec(
+            sys.executable, "-m", "aiosugar.process", "--control-fd", str(control_write),
+            stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+            pass_fds=(control_write,), start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    except BaseException:
+        os.close(control_read)
+        raise
+    finally:
+        os.close(control_write)
+    return proc, control_read
+
 
 class ComponentProcess:
     """One component process (``name``), started from an encoded spec (``aiosugar.spec``)."""
 
     def __init__(self, name: str, spec: bytes, output: TextIO | None = None,
-                 on_exit: Callable[[ComponentProcess], None] | None = None) -> None:
+                 on_exit: Callable[[ComponentProcess], None] | None = None,
+                 launch: Launch | None = None) -> None:
+        """``launch`` starts the OS process (``exec_process`` by default; a ``ForkServer``'s
+        ``spawn`` forks it from a template)."""
         self.name = name
         self.spec = spec
+        self._launch = launch or exec_process
         self._output = output
         #: called (on the loop) when the process ends without having been asked to
         self.on_exit = on_exit
@@ -42,7 +69,7 @@ class ComponentProcess:
         self.last_state = "spawning"
         #: set once it answered on execute_method (the launcher's ping): calls wait for it
         self.answering = asyncio.Event()
-        self._proc: asyncio.subprocess.Process | None = None
+        self._proc: Child | None = None
         self._state = "spawning"
         self._attached = asyncio.Event()
         self._pending: dict[int, asyncio.Future[Any]] = {}
@@ -66,23 +93,14 @@ class ComponentProcess:
 
     async def spawn(self) -> None:
         """Start the child and return once its component is attached (unconfigured)."""
-        control_read, control_write = os.pipe()
-        creating = asyncio.ensure_future(asyncio.create_subprocess_exec(
-            sys.executable, "-m", "aiosugar.process", "--control-fd", str(control_write),
-            stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
-            pass_fds=(control_write,), start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"}))
+        launching = asyncio.ensure_future(self._launch())
         try:
-            self._proc = await asyncio.shield(creating)
+            self._proc, control_read = await asyncio.shield(launching)
         except asyncio.CancelledError:
             with contextlib.suppress(Exception):
-                self._proc = await creating  # the child exists: keep it, so close() reaps it
-            os.close(control_read)
+                self._proc, control_read = await launching  # it exists: keep it, so close() reaps it
+                os.close(control_read)
             raise
-        except BaseException:
-            os.close(control_read)
-            raise
-        finally:
-            os.close(control_write)
         assert self._proc.stdin is not None
         self._proc.stdin.write(self.spec)
         reader = await _control.reader(control_read)

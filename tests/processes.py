@@ -12,3 +12,18 @@ def children(pid: int) -> set[int]:
         except FileNotFoundError:  # a thread that just ended
             continue
     return found
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below ``pid``: component processes are forked by the launcher's fork
+    server, so they are its grandchildren."""
+    found: set[int] = set()
+    todo = [pid]
+    while todo:
+        try:
+            below = children(todo.pop())
+        except FileNotFoundError:  # ended meanwhile
+            continue
+        todo.extend(below - found)
+        found |= below
+    return found

@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 
 from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm
+from aiosugar.processes import SPAWN_ENV
 
-from .processes import children
+from .processes import descendants
 from .test_flows import Worker
 
 RECIPES = Path(__file__).parent / "recipes"
@@ -34,7 +35,7 @@ class Holder(BaseComponent):
 
 
 async def test_unserialisable_input_is_refused_before_anything_is_spawned() -> None:
-    before = children(os.getpid())
+    before = descendants(os.getpid())
     worker = Worker()
     launcher = Launcher()
     low = Event(LEVEL.msg.data < 1.0, name="low")
@@ -60,12 +61,14 @@ async def test_unserialisable_input_is_refused_before_anything_is_spawned() -> N
         Launcher().add_pkg([worker, Worker()], multiprocessing=True)
     with pytest.raises(TypeError, match="is a component action; it cannot be a condition"):
         Event(worker.seen)
-    assert children(os.getpid()) == before
+    assert descendants(os.getpid()) == before
 
 
-def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:
+@pytest.mark.parametrize("spawn", ["fork", "exec"])
+def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory(spawn: str) -> None:
     recipe = subprocess.Popen([sys.executable, str(RECIPES / "hanging_bringup.py"), "3"],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              env={**os.environ, SPAWN_ENV: spawn})
     try:
         seen: list[str] = []
         deadline = time.monotonic() + 60
@@ -75,8 +78,8 @@ def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory() -> None:
             line = recipe.stdout.readline()
             assert line, f"the recipe exited early ({recipe.wait()}): {seen}"
             seen.append(line)
-        spawned = children(recipe.pid)
-        assert len(spawned) == 3
+        spawned = descendants(recipe.pid)
+        assert len(spawned) == (4 if spawn == "fork" else 3)  # the fork server, if any, and three
         ours = set().union(*(_shm.files_of(pid) for pid in (recipe.pid, *spawned)))
         assert ours  # Fast DDS segments and ports
         recipe.send_signal(signal.SIGINT)

@@ -10,7 +10,7 @@ import pytest
 
 from aiosugar import _shm
 
-from ..processes import children
+from ..processes import descendants
 
 REPORT_ENV = "AIOSUGAR_FAULTS_REPORT"
 
@@ -25,11 +25,11 @@ def leaves_nothing_behind() -> Iterator[None]:
     peers sweep those they can see, but a port can be released by its last user after every
     sweep (seen in about 1 of 16 kill scenarios). Fast DDS reclaims such a port when a
     participant opens it again; participant segments, which nothing reclaims, must be gone."""
-    before_children = children(os.getpid())
+    before_children = descendants(os.getpid())
     before_shm = set(os.listdir(_shm.SHM_DIR))
     yield
     deadline = time.monotonic() + 10
-    while (left := children(os.getpid()) - before_children) and time.monotonic() < deadline:
+    while (left := descendants(os.getpid()) - before_children) and time.monotonic() < deadline:
         time.sleep(0.05)  # reaped processes disappear from /proc a moment after their exit
     assert not left, f"processes left behind: {left}"
     new = {os.path.join(_shm.SHM_DIR, name) for name in set(os.listdir(_shm.SHM_DIR)) - before_shm}

@@ -1,0 +1,180 @@
+"""The template process component processes are forked from: ``python -m aiosugar.forkserver``.
+
+Starting a component process from scratch spends most of its CPU on the interpreter and on
+imports (rclpy, asyncio, uvloop, attrs, anyio, message packages, aiosugar): paid by every child,
+at once, on the few cores of a robot computer, it made bringup CPU-bound. A launcher with
+component processes starts this template once instead. It imports what every component process
+needs (``PRELOAD``), never initialises ROS (no participant, no DDS thread) and runs no event
+loop; then for each request it forks a child that runs ``aiosugar.process`` as if started by
+``python -m``. The imports are then shared copy-on-write, and a child starts in a fraction of
+the time.
+
+Protocol, over a ``SOCK_SEQPACKET`` socket pair (one datagram per JSON message):
+
+- launcher → template, first: ``{"sys_path": [...], "preload": [...]}``; the template answers
+  ``{"ready": pid}`` or ``{"error": text}`` (and exits);
+- launcher → template: ``{"spawn": id, "env": {...}, "cwd": path}`` with three file descriptors
+  attached (the child's stdin, its stdout+stderr, its control pipe); answer ``{"spawned": id,
+  "pid": pid}`` or ``{"spawned": id, "error": text}``;
+- template → launcher, whenever a child ends: ``{"exited": pid, "returncode": code}``
+  (``subprocess`` convention: ``-N`` for signal N).
+
+End of the socket (the launcher closed it or died) ends the template; its children each have
+their own stdin from the launcher, so they end with it too. Each child starts a session of its
+own (a Ctrl-C in the launcher's terminal reaches the launcher only), gets the launcher's current
+environment and working directory, default signal dispositions, and ends with ``os._exit``: it
+never returns into the template's loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import json
+import os
+import selectors
+import signal
+import socket
+import sys
+import traceback
+from typing import Any, NoReturn
+
+#: what a component process loads whatever its component: importing it here once saves that
+#: much CPU in every child (numpy comes with the service type-description messages every node has)
+PRELOAD = ("uvloop", "aiosugar.process", "aiosugar.component", "aiosugar.actions", "aiosugar.fallbacks",
+           "rclpy.lifecycle", "service_msgs.msg", "lifecycle_msgs.srv", "rcl_interfaces.srv",
+           "type_description_interfaces.srv")
+#: the control pipe's descriptor number in a child
+CONTROL_FD = 3
+#: file descriptors a spawn request carries: stdin, stdout (and stderr), control
+SPAWN_FDS = 3
+#: largest message either side sends (a spawn request carries the whole environment)
+MAX_MESSAGE = 1 << 20
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m aiosugar.forkserver",
+                                     description="Fork aiosugar component processes (started by a Launcher).")
+    parser.add_argument("--socket-fd", type=int, required=True,
+                        help="the SOCK_SEQPACKET socket to the launcher")
+    args = parser.parse_args(argv)
+    sock = socket.socket(fileno=args.socket_fd)
+    hello = sock.recv(MAX_MESSAGE)
+    if not hello:
+        return 0
+    try:
+        setup = json.loads(hello)
+        sys.path[:] = setup["sys_path"]
+        for module in setup["preload"]:
+            importlib.import_module(module)
+    except Exception as exc:
+        _send(sock, {"error": f"{type(exc).__name__}: {exc}"})
+        return 1
+    _send(sock, {"ready": os.getpid()})
+    return _serve(sock)
+
+
+def _serve(sock: socket.socket) -> int:
+    """Fork on each request, report each child's end; until the launcher's end closes."""
+    wake_read, wake_write = os.pipe()
+    os.set_blocking(wake_read, False)
+    os.set_blocking(wake_write, False)
+    signal.set_wakeup_fd(wake_write)
+    signal.signal(signal.SIGCHLD, lambda *_: None)  # a handler, so SIGCHLD writes the wake-up byte
+    selector = selectors.DefaultSelector()
+    selector.register(sock, selectors.EVENT_READ)
+    selector.register(wake_read, selectors.EVENT_READ)
+    while True:
+        for key, _ in selector.select():
+            if key.fileobj == wake_read:
+                while _drain(wake_read):
+                    pass
+                _reap(sock)
+                continue
+            message, fds, _, _ = socket.recv_fds(sock, MAX_MESSAGE, SPAWN_FDS)
+            if not message:
+                return 0
+            request = json.loads(message)
+            if len(fds) != SPAWN_FDS:
+                _close(fds)
+                _send(sock, {"spawned": request.get("spawn"), "error": f"expected {SPAWN_FDS} descriptors, "
+                                                                       f"got {len(fds)}"})
+                continue
+            try:
+                pid = os.fork()
+            except OSError as exc:
+                _close(fds)
+                _send(sock, {"spawned": request["spawn"], "error": f"fork failed: {exc}"})
+                continue
+            if pid == 0:
+                _child(request, fds, closing=(sock.detach(), selector, wake_read, wake_write))
+            _close(fds)
+            _send(sock, {"spawned": request["spawn"], "pid": pid})
+
+
+def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) -> NoReturn:
+    """In the forked child: become a component process as ``python -m aiosugar.process`` would."""
+    code = 1
+    try:
+        signal.set_wakeup_fd(-1)
+        for signum in (signal.SIGCHLD, signal.SIGTERM, signal.SIGPIPE):
+            signal.signal(signum, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        socket_fd, selector, *pipe = closing
+        selector.close()
+        _close([socket_fd, *pipe])
+        os.setsid()
+        stdin, output, control = fds
+        for fd, target in ((stdin, 0), (output, 1), (output, 2), (control, CONTROL_FD)):
+            os.dup2(fd, target)
+        _close([fd for fd in fds if fd > CONTROL_FD])
+        os.environ.clear()
+        os.environ.update(request["env"])
+        os.chdir(request["cwd"])
+        sys.argv = [sys.executable, "-m", "aiosugar.process", "--control-fd", str(CONTROL_FD)]
+        from . import process
+
+        code = process.main(sys.argv[3:])
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):  # a closed pipe: nothing more can be said anyway
+                stream.flush()
+        os._exit(code)
+
+
+def _reap(sock: socket.socket) -> None:
+    while True:
+        try:
+            pid, status = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+        _send(sock, {"exited": pid, "returncode": os.waitstatus_to_exitcode(status)})
+
+
+def _drain(fd: int) -> bool:
+    try:
+        return bool(os.read(fd, 4096))
+    except BlockingIOError:
+        return False
+
+
+def _send(sock: socket.socket, message: dict[str, Any]) -> None:
+    with contextlib.suppress(BrokenPipeError, ConnectionResetError):  # the launcher is gone: recv sees it
+        sock.send(json.dumps(message).encode())
+
+
+def _close(fds: list[int]) -> None:
+    for fd in fds:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
