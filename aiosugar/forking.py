@@ -89,6 +89,7 @@ class ForkServer:
     """The template process of one launcher, started on first use."""
 
     def __init__(self, preload: tuple[str, ...] = PRELOAD) -> None:
+        """``preload``: the modules the template imports for its children."""
         self._preload = preload
         self._starting: asyncio.Future[None] | None = None
         self._proc: asyncio.subprocess.Process | None = None
@@ -98,8 +99,8 @@ class ForkServer:
         self._early_exits: dict[int, int] = {}
         self._next_id = 0
 
-    async def spawn(self) -> tuple[ForkedChild, int]:
-        """Fork a component process: the child, and the read end of its control pipe (the
+    async def spawn(self, name: str) -> tuple[ForkedChild, int]:
+        """Fork the process of component ``name``: the child, and the read end of its control pipe (the
         caller's to own and close)."""
         await self._started()
         assert self._sock is not None
@@ -114,7 +115,7 @@ class ForkServer:
         self._spawning[request_id] = answer
         try:
             env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-            message = {"spawn": request_id, "env": env, "cwd": os.getcwd()}
+            message = {"spawn": request_id, "name": name, "env": env, "cwd": os.getcwd()}
             await self._send(json.dumps(message).encode(), child_ends)
             pid = await asyncio.shield(answer)
         except BaseException:
@@ -152,11 +153,17 @@ class ForkServer:
                 await self._proc.wait()
             self._proc = None
 
+    def prestart(self) -> None:
+        """Begin starting the template (in the background): the first spawn waits for it."""
+        if self._starting is None or (self._starting.done() and self._sock is None):
+            self._starting = asyncio.ensure_future(self._start())
+            self._starting.add_done_callback(_retrieved)
+
     async def _started(self) -> None:
         if self._sock is not None and self._proc is not None and self._proc.returncode is None:
             return
-        if self._starting is None or (self._starting.done() and self._sock is None):
-            self._starting = asyncio.ensure_future(self._start())
+        self.prestart()
+        assert self._starting is not None
         await asyncio.shield(self._starting)
 
     async def _start(self) -> None:
@@ -256,6 +263,12 @@ class ForkServer:
         for child in self._children.values():
             child.template_died()
         self._children.clear()
+
+
+def _retrieved(starting: asyncio.Future[None]) -> None:
+    """A failed start is raised by the spawns that wait for it; not also reported as unretrieved."""
+    if not starting.cancelled():
+        starting.exception()
 
 
 def _exited(pidfd: int) -> bool:

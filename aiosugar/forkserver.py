@@ -13,8 +13,9 @@ Protocol, over a ``SOCK_SEQPACKET`` socket pair (one datagram per JSON message):
 
 - launcher → template, first: ``{"sys_path": [...], "preload": [...]}``; the template answers
   ``{"ready": pid}`` or ``{"error": text}`` (and exits);
-- launcher → template: ``{"spawn": id, "env": {...}, "cwd": path}`` with three file descriptors
-  attached (the child's stdin, its stdout+stderr, its control pipe); answer ``{"spawned": id,
+- launcher → template: ``{"spawn": id, "name": component, "env": {...}, "cwd": path}`` with three
+  file descriptors
+  (the child's stdin, its stdout+stderr, its control pipe); answer ``{"spawned": id,
   "pid": pid}`` or ``{"spawned": id, "error": text}``;
 - template → launcher, whenever a child ends: ``{"exited": pid, "returncode": code}``
   (``subprocess`` convention: ``-N`` for signal N).
@@ -23,13 +24,16 @@ End of the socket (the launcher closed it or died) ends the template; its childr
 their own stdin from the launcher, so they end with it too. Each child starts a session of its
 own (a Ctrl-C in the launcher's terminal reaches the launcher only), gets the launcher's current
 environment and working directory, default signal dispositions, and ends with ``os._exit``: it
-never returns into the template's loop.
+never returns into the template's loop. Forked processes keep the template's command line, so
+``ps`` and ``top`` tell them by their name (``/proc/PID/comm``): ``aiosugar-fork`` for the
+template, the component's name (its first 15 characters) for each child.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import importlib
 import json
 import os
@@ -51,6 +55,9 @@ CONTROL_FD = 3
 SPAWN_FDS = 3
 #: largest message either side sends (a spawn request carries the whole environment)
 MAX_MESSAGE = 1 << 20
+#: the template's process name
+TEMPLATE_NAME = "aiosugar-fork"
+_PR_SET_NAME = 15
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="the SOCK_SEQPACKET socket to the launcher")
     args = parser.parse_args(argv)
     sock = socket.socket(fileno=args.socket_fd)
+    _name_process(TEMPLATE_NAME)
     hello = sock.recv(MAX_MESSAGE)
     if not hello:
         return 0
@@ -125,6 +133,7 @@ def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) ->
         selector.close()
         _close([socket_fd, *pipe])
         os.setsid()
+        _name_process(str(request.get("name") or "aiosugar-comp"))
         stdin, output, control = fds
         for fd, target in ((stdin, 0), (output, 1), (output, 2), (control, CONTROL_FD)):
             os.dup2(fd, target)
@@ -145,6 +154,12 @@ def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) ->
             with contextlib.suppress(Exception):  # a closed pipe: nothing more can be said anyway
                 stream.flush()
         os._exit(code)
+
+
+def _name_process(name: str) -> None:
+    """Set ``/proc/self/comm`` (what ps and top show; 15 bytes at most)."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_NAME, ctypes.c_char_p(name.encode()[:15]), 0, 0, 0)
 
 
 def _reap(sock: socket.socket) -> None:

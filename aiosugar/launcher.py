@@ -156,10 +156,20 @@ class Launcher:
                      component, routed[component.node_name], self.namespace,
                      self._log_levels.get(component.node_name)))
                  for component in self._components if component.node_name in self._in_child}
+        modules = {type(component).__module__ for component in self._components
+                   if component.node_name in self._in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
-                                             self.activation_timeout, ready=self._answering)
-        bridge = self._bridge = Bridge()
-        await bridge.start()
+                                             self.activation_timeout, ready=self._answering,
+                                             preload=tuple(sorted(modules)))
+        self._processes.prepare()  # the fork server imports while the launcher starts its bridge
+        bridge = Bridge()
+        try:
+            await bridge.start()
+        except BaseException:
+            self._processes, processes = ComponentProcesses({}), self._processes
+            await processes.aclose(PROCESS_GRACE_S)
+            raise
+        self._bridge = bridge
         try:
             self._monitor = Monitor(bridge, self._bound(plan), self.namespace)
             self._watch_remote_runs(routed)

@@ -11,6 +11,7 @@ on ``PROCESS_GIVEUP``.
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import os
 from collections.abc import Awaitable, Callable, Coroutine
@@ -21,6 +22,7 @@ from aiosugar_interfaces.msg import ComponentStatus
 from . import _shm
 from .errors import ProcessExitedError
 from .forking import ForkServer
+from .forkserver import PRELOAD
 from .liveness import Liveness
 from .respawn import Respawner, RespawnPolicy
 from .ros.abc import RosNode
@@ -43,10 +45,13 @@ class ComponentProcesses:
 
     def __init__(self, specs: dict[str, bytes], policy: RespawnPolicy | None = None,
                  liveness_timeout: float | None = None, start_timeout: float = 60.0,
-                 ready: Callable[[str], Awaitable[None]] | None = None) -> None:
+                 ready: Callable[[str], Awaitable[None]] | None = None,
+                 preload: tuple[str, ...] = ()) -> None:
         """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
-        back (the launcher's own bringup awaits it beside its activation phase)."""
-        self._forkserver = ForkServer() if os.environ.get(SPAWN_ENV, "fork") == "fork" else None
+        back (the launcher's own bringup awaits it beside its activation phase). ``preload``: the
+        modules of the component classes, which the fork server imports once for every child."""
+        forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
+        self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
         self._processes = {name: self._process(name, spec) for name, spec in specs.items()}
         self._policy = policy
         self._liveness_timeout = liveness_timeout
@@ -60,8 +65,13 @@ class ComponentProcesses:
         #: shared-memory files of killed processes that live participants still mapped
         self.leftovers: set[str] = set()
 
+    def prepare(self) -> None:
+        """Start the fork server now, in the background (the first spawn waits for it)."""
+        if self._forkserver is not None:
+            self._forkserver.prestart()
+
     def _process(self, name: str, spec: bytes) -> ComponentProcess:
-        launch = None if self._forkserver is None else self._forkserver.spawn
+        launch = None if self._forkserver is None else functools.partial(self._forkserver.spawn, name)
         return ComponentProcess(name, spec, on_exit=self._exited, launch=launch)
 
     def __contains__(self, name: object) -> bool:

@@ -252,12 +252,14 @@ async def time_launcher(components: int) -> dict[str, Any]:
     await launcher.__aenter__()
     try:
         up = time.monotonic() - started
-        children = procfs.descendants(os.getpid())
+        children, servers = procfs.component_processes(os.getpid())
         rss, cpu = procfs.values(children, procfs.rss_kib), procfs.values(children, procfs.cpu_ticks)
+        server_cpu = procfs.values(servers, procfs.cpu_ticks)
     finally:
         stopping = time.monotonic()
         await launcher.__aexit__(None, None, None)
-    return {"up_s": up, "down_s": time.monotonic() - stopping, "rss_kib": rss, "cpu_ticks": cpu}
+    return {"up_s": up, "down_s": time.monotonic() - stopping, "rss_kib": rss, "cpu_ticks": cpu,
+            "fork_server_cpu_ticks": sum(server_cpu)}
 
 
 async def time_bare(processes: int) -> dict[str, Any]:
@@ -292,6 +294,8 @@ async def bringup(plan: Plan) -> dict[str, Any]:
                          if ticks else None}
     rss = [kib for run in runs["launcher"] for kib in run["rss_kib"]]
     result["launcher"]["component_rss_kib_median"] = statistics.median(rss) if rss else None
+    result["launcher"]["fork_server_cpu_s"] = round(statistics.median(
+        run["fork_server_cpu_ticks"] for run in runs["launcher"]) / procfs.CLOCK_TICKS, 3)
     return result
 
 
@@ -312,20 +316,22 @@ async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan) -> 
     argv = [sys.executable, "-m", "benchmarks.launch_recipe", "--run-type", run_type,
             *(["--check-rate", str(check_rate)] if check_rate else [])]
     recipe = await procfs.Spawned.start(argv)
-    components: dict[int, int] = {}
+    watched: dict[int, int] = {}
     try:
         await recipe.ready()
-        components = {pid: ticks for pid in procfs.descendants(recipe.pid)
-                      if (ticks := procfs.start_time(pid)) is not None}
+        below, servers = procfs.component_processes(recipe.pid)
+        components = {pid: ticks for pid in below if (ticks := procfs.start_time(pid)) is not None}
+        watched = {**components, **{pid: ticks for pid in servers
+                                    if (ticks := procfs.start_time(pid)) is not None}}
         rss = procfs.values(components, procfs.rss_kib)
-        window = await idle_window([recipe.pid, *components], plan)
+        window = await idle_window([recipe.pid, *components, *servers], plan)
         rss_after = procfs.values(components, procfs.rss_kib)
         launcher_rss = procfs.rss_kib(recipe.pid)
     finally:
         stopping = time.monotonic()
         exit_code = await recipe.stop(RECIPE_STOP_GRACE_S)
         stop_s = time.monotonic() - stopping
-        leftovers = await procfs.end_leftovers(components)  # a recipe killed leaves its children
+        leftovers = await procfs.end_leftovers(watched)  # a recipe killed leaves its children
     return {"run_type": run_type, "check_rate": check_rate or "default", "components": len(components),
             "events": 2 * launch_recipe.IDLE_COMPONENTS, **window,
             "launcher_cpu_pct": window["cpu_pct"][0], "component_rss_kib": rss,

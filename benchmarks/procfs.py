@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from aiosugar import _shm
+from aiosugar.forkserver import TEMPLATE_NAME
 from benchmarks.rosenv import REPO
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
@@ -42,6 +43,22 @@ def descendants(pid: int) -> list[int]:
     for child in list(found):
         found += descendants(child)
     return found
+
+
+def name(pid: int) -> str | None:
+    """``/proc/PID/comm`` (None if gone)."""
+    try:
+        return Path(f"/proc/{pid}/comm").read_text().strip()
+    except OSError:
+        return None
+
+
+def component_processes(pid: int) -> tuple[list[int], list[int]]:
+    """The processes below a launcher ``pid``: its component processes, and its fork server
+    (none when components are started from scratch, ``AIOSUGAR_SPAWN=exec``)."""
+    below = descendants(pid)
+    servers = [child for child in below if name(child) == TEMPLATE_NAME]
+    return [child for child in below if child not in servers], servers
 
 
 def cpu_ticks(pid: int) -> int | None:

@@ -27,3 +27,11 @@ def descendants(pid: int) -> set[int]:
         todo.extend(below - found)
         found |= below
     return found
+
+
+def process_name(pid: int) -> str | None:
+    """``/proc/PID/comm``: forked component processes are named after their component."""
+    try:
+        return Path(f"/proc/{pid}/comm").read_text().strip()
+    except FileNotFoundError:
+        return None

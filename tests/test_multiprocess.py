@@ -10,10 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm
+from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm, component_action
+from aiosugar.forking import ForkServer
+from aiosugar.forkserver import TEMPLATE_NAME
 from aiosugar.processes import SPAWN_ENV
 
-from .processes import descendants
+from .processes import descendants, process_name
 from .test_flows import Worker
 
 RECIPES = Path(__file__).parent / "recipes"
@@ -26,6 +28,15 @@ def alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+class Probe(BaseComponent):
+    """Tells what its process sees."""
+
+    @component_action
+    def surroundings(self) -> dict[str, object]:
+        return {"mark": os.environ.get("AIOSUGAR_TEST_MARK"), "cwd": os.getcwd(), "pid": os.getpid(),
+                "parent": os.getppid()}
 
 
 class Holder(BaseComponent):
@@ -62,6 +73,46 @@ async def test_unserialisable_input_is_refused_before_anything_is_spawned() -> N
     with pytest.raises(TypeError, match="is a component action; it cannot be a condition"):
         Event(worker.seen)
     assert descendants(os.getpid()) == before
+
+
+@pytest.mark.parametrize("spawn", ["fork", "exec"])
+async def test_a_component_process_gets_the_launchers_environment_and_directory_at_spawn(
+        spawn: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv(SPAWN_ENV, spawn)
+    probe = Probe("probe")
+    launcher = Launcher()
+    launcher.add_pkg([probe], multiprocessing=True)
+    monkeypatch.setenv("AIOSUGAR_TEST_MARK", "set after the recipe was written")
+    monkeypatch.chdir(tmp_path)
+    async with launcher:
+        seen = await launcher.execute(Action(probe.surroundings))
+        parent = process_name(seen["parent"])
+        below = descendants(os.getpid())
+    assert seen["mark"] == "set after the recipe was written" and seen["cwd"] == str(tmp_path)
+    if spawn == "exec":
+        assert seen["parent"] == os.getpid()
+    else:  # forked by the fork server, the launcher's child, which ends with the launcher
+        assert parent == TEMPLATE_NAME and {seen["parent"], seen["pid"]} <= below
+        assert not descendants(os.getpid())
+
+
+async def test_forked_processes_are_named_after_their_component() -> None:
+    probe = Probe("a_long_component_name")
+    launcher = Launcher()
+    launcher.add_pkg([probe], multiprocessing=True)
+    async with launcher:
+        pid = (await launcher.execute(Action(probe.surroundings)))["pid"]
+        assert process_name(pid) == "a_long_componen"  # the kernel keeps 15 characters
+
+
+async def test_a_fork_server_that_cannot_import_its_preload_fails_spawns_clearly() -> None:
+    server = ForkServer(("aiosugar_no_such_module",))
+    try:
+        with pytest.raises(RuntimeError, match="fork server could not start: ModuleNotFoundError"):
+            await server.spawn("x")
+    finally:
+        await server.aclose()
+    assert not descendants(os.getpid())
 
 
 @pytest.mark.parametrize("spawn", ["fork", "exec"])

@@ -15,7 +15,10 @@ from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
 
 from aiosugar import Action, ComponentFallbacks, Event, Fallback, Launcher, RemoteActionError, Topic
+from aiosugar.forking import UNKNOWN_EXIT
+from aiosugar.forkserver import TEMPLATE_NAME
 
+from ..processes import children, process_name
 from ..waiting import until
 from .components import Crasher, Fragile, Victim
 
@@ -55,6 +58,28 @@ async def test_sigkill_mid_run_respawns_and_routed_events_fire_again(peer, recor
         # the peer and then the launcher sweep them once nobody maps them, peer first (it maps
         # the launcher's ports, the launcher maps the peer's).
         level.stop()
+    record(True, recovery)
+
+
+async def test_a_killed_fork_server_leaves_its_children_serving_and_is_started_again(record) -> None:
+    victim = Victim()
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=True)
+    launcher.on_process_fail(max_retries=3, backoff=0.1)
+    async with launcher:
+        servers = [pid for pid in children(os.getpid()) if process_name(pid) == TEMPLATE_NAME]
+        assert len(servers) == 1
+        os.kill(servers[0], signal.SIGKILL)
+        assert await launcher.execute(Action(victim.seen)) == []  # its child serves on
+        old = launcher._processes["victim"]
+        os.kill(old.pid, signal.SIGKILL)
+        assert await asyncio.wait_for(old.exited(), 10) == UNKNOWN_EXIT  # nobody left to report how
+        killed = time.monotonic()
+        await until(lambda: launcher._processes["victim"] is not old
+                    and launcher._processes["victim"].lifecycle_state == "active", 20, "ACTIVE again")
+        recovery = time.monotonic() - killed
+        assert await launcher.execute(Action(victim.seen)) == []
+        assert {process_name(pid) for pid in children(os.getpid())} >= {TEMPLATE_NAME}  # a new one
     record(True, recovery)
 
 
