@@ -43,6 +43,8 @@ TRACE_MATCH_TIMEOUT_S = 15.0
 #: discovery and start-up work that passes before an idle window opens
 IDLE_SETTLE_S = 1.0
 THREADED_OUTPUT = f"{TOPIC}_threaded_alarm"
+#: the variable that points Fast DDS at the test suite's discovery profile
+PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 #: the idle recipe gets longer than its launcher's own grace and SIGTERM wait to shut down
 RECIPE_STOP_GRACE_S = PROCESS_GRACE_S + 5.0
 
@@ -310,9 +312,20 @@ async def idle_window(pids: list[int], plan: Plan) -> dict[str, Any]:
             "cpu_pct": [cpu.get(pid) for pid in pids]}
 
 
-async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan) -> dict[str, Any]:
+def discovery(profile: bool) -> str:
+    """Use the test suite's fast-discovery profile (``profile``) or Fast DDS's own discovery
+    defaults, as a deployment would, for the processes started from here on."""
+    if profile:
+        return "test profile"
+    os.environ.pop(PROFILE_ENV, None)
+    return "Fast DDS defaults"
+
+
+async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan, profile: bool = True
+                        ) -> dict[str, Any]:
     """The idle recipe in a process of its own: the CPU of it and of its component processes,
     and their resident memory once ACTIVE."""
+    how = discovery(profile)
     argv = [sys.executable, "-m", "benchmarks.launch_recipe", "--run-type", run_type,
             *(["--check-rate", str(check_rate)] if check_rate else [])]
     recipe = await procfs.Spawned.start(argv)
@@ -324,6 +337,7 @@ async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan) -> 
         watched = {**components, **{pid: ticks for pid in servers
                                     if (ticks := procfs.start_time(pid)) is not None}}
         rss = procfs.values(components, procfs.rss_kib)
+        pss = procfs.values(components, procfs.pss_kib)
         window = await idle_window([recipe.pid, *components, *servers], plan)
         rss_after = procfs.values(components, procfs.rss_kib)
         launcher_rss = procfs.rss_kib(recipe.pid)
@@ -332,27 +346,31 @@ async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan) -> 
         exit_code = await recipe.stop(RECIPE_STOP_GRACE_S)
         stop_s = time.monotonic() - stopping
         leftovers = await procfs.end_leftovers(watched)  # a recipe killed leaves its children
-    return {"run_type": run_type, "check_rate": check_rate or "default", "components": len(components),
+    return {"run_type": run_type, "check_rate": check_rate or "default", "discovery": how,
+            "components": len(components), "fork_servers": len(servers),
             "events": 2 * launch_recipe.IDLE_COMPONENTS, **window,
-            "launcher_cpu_pct": window["cpu_pct"][0], "component_rss_kib": rss,
+            "launcher_cpu_pct": window["cpu_pct"][0], "component_rss_kib": rss, "component_pss_kib": pss,
             "component_rss_kib_after": rss_after, "launcher_rss_kib": launcher_rss, "exit_code": exit_code,
             "stop_s": round(stop_s, 2), "leftover_components_signalled": leftovers}
 
 
-async def idle_bare(plan: Plan) -> dict[str, Any]:
+async def idle_bare(plan: Plan, profile: bool = True) -> dict[str, Any]:
     """Bare rclpy processes as many as the idle launcher's: one node (its main process) and
     lifecycle nodes (its components); their CPU and the lifecycle nodes' resident memory."""
+    how = discovery(profile)
     spawned = [*await procfs.start_all(1, BARE_NODE, "bare_main"),
                *await procfs.start_all(launch_recipe.IDLE_COMPONENTS, BARE_LIFECYCLE_NODE, "bare_lifecycle")]
     try:
         await asyncio.gather(*(child.ready() for child in spawned))
         lifecycle = [child.pid for child in spawned[1:]]
         rss = procfs.values(lifecycle, procfs.rss_kib)
+        pss = procfs.values(lifecycle, procfs.pss_kib)
         window = await idle_window([child.pid for child in spawned], plan)
         rss_after = procfs.values(lifecycle, procfs.rss_kib)
     finally:
         await procfs.stop_all(spawned)
-    return {"processes": len(spawned), **window, "lifecycle_rss_kib": rss,
+    return {"processes": len(spawned), "discovery": how, **window, "lifecycle_rss_kib": rss,
+            "lifecycle_pss_kib": pss,
             "lifecycle_rss_kib_after": rss_after}
 
 
@@ -367,4 +385,6 @@ LAUNCH_CASES: dict[str, EngineCase] = {case.id: case for case in (
     EngineCase("launch-idle", functools.partial(idle_launcher, "timed", None)),
     EngineCase("launch-idle-event", functools.partial(idle_launcher, "event", None)),
     EngineCase("launch-idle-event-10hz", functools.partial(idle_launcher, "event", 10.0)),
-    EngineCase("launch-idle-bare", idle_bare))}
+    EngineCase("launch-idle-bare", idle_bare),
+    EngineCase("launch-idle-defaults", functools.partial(idle_launcher, "timed", None, profile=False)),
+    EngineCase("launch-idle-bare-defaults", functools.partial(idle_bare, profile=False)))}

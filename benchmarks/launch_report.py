@@ -12,7 +12,9 @@ FLOOR_CASES = {"events": "launch-raw-events", "single": "launch-raw-single"}
 IDLE_CASES = {"launch-idle": "launcher, defaults (timed components at 100 Hz, callables at 100 Hz)",
               "launch-idle-event": "launcher, run_type='event' components, callables at 100 Hz",
               "launch-idle-event-10hz": "launcher, run_type='event' components, callables at 10 Hz",
-              "launch-idle-bare": "bare rclpy: 1 node + 5 lifecycle-node processes (spinning)"}
+              "launch-idle-bare": "bare rclpy: 1 node + 5 lifecycle-node processes (spinning)",
+              "launch-idle-defaults": "launcher, defaults, Fast DDS's default discovery (no test profile)",
+              "launch-idle-bare-defaults": "bare rclpy, 1 + 5 processes, Fast DDS's default discovery"}
 
 
 def _floor(results: Results) -> float | None:
@@ -40,6 +42,7 @@ def launch_bars(results: Results) -> dict[str, Any]:
     launcher_up = get_path(results, "launch-bringup", "launcher", "median_up_s")
     bare_up = get_path(results, "launch-bringup", "bare", "median_up_s")
     idle = get_path(results, "launch-idle", "cpu_pct_total")
+    idle_defaults = get_path(results, "launch-idle-defaults", "cpu_pct_total")
     component_rss, bare_rss = _rss(results)
     return {"floor_p50_us": floor, "bars": check_bars([
         ("flow 1 p50 (topic condition → Monitor publish_message) / raw cross-process floor p50 (<= 1.5)",
@@ -50,8 +53,9 @@ def launch_bars(results: Results) -> dict[str, Any]:
          hop, lambda v: v <= 1000),
         ("bringup, 10 component processes to ACTIVE / 10 bare rclpy processes ready, medians (<= 1.3)",
          ratio(launcher_up, bare_up), lambda v: v <= 1.3),
-        ("idle CPU % of one core, launcher + 5 component processes, 10 events, defaults (< 1)",
-         idle, lambda v: v < 1.0),
+        ("idle CPU % of one core, launcher + 5 component processes, 10 events, defaults, "
+         "test discovery profile (< 1)", idle, lambda v: v < 1.0),
+        ("the same with Fast DDS's default discovery, as deployed (< 1)", idle_defaults, lambda v: v < 1.0),
         ("RSS per component process / bare lifecycle-node process, medians (<= 1.2)",
          ratio(component_rss, bare_rss), lambda v: v <= 1.2),
     ])}
@@ -97,6 +101,8 @@ def _bringup_table(results: Results) -> list[str]:
             for label, name in names.items() if (arm := bringup.get(label))]
     lines = [f"## (2) Bringup of {fmt(bringup.get('processes'))} processes, {fmt(bringup.get('repeats'))} "
              "alternating repeats", ""]
+    if (server := bringup.get("launcher", {}).get("fork_server_cpu_s")) is not None:
+        lines += [f"The launcher's fork server, once per bringup: {fmt(server, 2)} CPU s (median).", ""]
     return lines + table(["arm", "runs s", "median s", "shutdown s", "CPU s per process at ready"], rows)
 
 
@@ -121,6 +127,10 @@ def _rss_table(results: Results) -> list[str]:
     bare_after = _median(get_path(results, "launch-idle-bare", "lifecycle_rss_kib_after"))
     rows = [["component process (launch-idle, 5 processes)", fmt(component_rss), fmt(after)],
             ["bare rclpy lifecycle-node process (5 processes)", fmt(bare_rss), fmt(bare_after)],
+            ["component process, PSS (shares of what it shares counted as shares)",
+             fmt(_median(get_path(results, "launch-idle", "component_pss_kib"))), "-"],
+            ["bare rclpy lifecycle-node process, PSS",
+             fmt(_median(get_path(results, "launch-idle-bare", "lifecycle_pss_kib"))), "-"],
             ["component process (launch-bringup, every repeat)",
              fmt(get_path(results, "launch-bringup", "launcher", "component_rss_kib_median")), "-"],
             ["Launcher main process (launch-idle)", fmt(get_path(results, "launch-idle", "launcher_rss_kib")),

@@ -81,9 +81,19 @@ def start_time(pid: int) -> int | None:
 
 def rss_kib(pid: int) -> int | None:
     """VmRSS of ``pid`` in KiB (None if gone)."""
+    return _kib_field(f"/proc/{pid}/status", "VmRSS:")
+
+
+def pss_kib(pid: int) -> int | None:
+    """Proportional set size of ``pid`` in KiB (None if gone): resident pages shared with other
+    processes (a fork server's imports, libraries) counted as a share, not whole as in RSS."""
+    return _kib_field(f"/proc/{pid}/smaps_rollup", "Pss:")
+
+
+def _kib_field(path: str, field: str) -> int | None:
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
+        for line in Path(path).read_text().splitlines():
+            if line.startswith(field):
                 return int(line.split()[1])
     except OSError:
         return None
