@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import os
 import threading
 from typing import Literal
 
@@ -12,6 +13,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.publisher import Publisher
+from std_msgs.msg import Empty
 
 from ..._log import RateLimitedLog
 
@@ -21,8 +24,10 @@ _limited = RateLimitedLog(log)
 ExecutorKind = Literal["events", "single"]
 
 # ``spin()`` of EventsExecutor is broken in rclpy 7.1.6 (100 % CPU, no callbacks); a loop of
-# ``spin_once`` with a timeout works. The timeout only bounds how long a stop request waits
-# if ``wake()`` is missed; it costs no CPU while idle.
+# ``spin_once`` with a timeout works. Its ``wake()`` does not end a ``spin_once`` (a stop waited
+# out the timeout: ~1 s per bridge at every shutdown), so ``stop`` also sends the thread a message
+# of its own (ends it in ~1 ms); the timeout only bounds a stop whose message is lost. It costs
+# no CPU while idle.
 _SPIN_TIMEOUT_S = 1.0
 _ERROR_BACKOFF_S = 0.01
 
@@ -46,9 +51,18 @@ class ExecutorThread:
         self._stopping = threading.Event()
         self._stopped: asyncio.Future[None] = loop.create_future()
         self._thread = threading.Thread(target=self._run, name="aiosugar-ros-executor", daemon=True)
+        self._waker: Publisher | None = None
 
     def start(self) -> None:
         self._thread.start()
+
+    def wake_through(self, node: rclpy.node.Node) -> None:
+        """Spin ``node`` too, with a subscription that ``stop`` publishes to (a hidden topic of
+        this thread's own)."""
+        topic = f"~/_wake_{os.getpid()}_{id(self):x}"
+        node.create_subscription(Empty, topic, lambda _: None, 1)
+        self._waker = node.create_publisher(Empty, topic, 1)
+        self.add_node(node)
 
     def add_node(self, node: rclpy.node.Node) -> None:
         self.executor.add_node(node)
@@ -60,6 +74,8 @@ class ExecutorThread:
         """Stop spinning and join the thread without blocking the loop."""
         self._stopping.set()
         self.executor.wake()
+        if self._waker is not None:
+            self._waker.publish(Empty())
         try:
             await asyncio.wait_for(asyncio.shield(self._stopped), timeout)
         except TimeoutError:
