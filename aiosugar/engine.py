@@ -5,6 +5,7 @@ the loop (the bridge's hand-off calls ``feed``), so the blackboard and every eve
 single writer and need no locks. Evaluation runs inline in ``feed``; triggered actions run as tasks
 of the engine's task group, so a slow action never delays evaluation. Deadline events
 (``topic.silent_for``) are timers on the loop (``_Deadline``), pushed back by the topic's messages.
+Callable events are polled by one loop timer per check rate (``_Ticker``), not one task per event.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import inspect
 import json
 import logging
 import time
-from collections.abc import AsyncIterator, Callable, Iterable, Mapping
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, Mapping
 from typing import Any
 
 import anyio
@@ -31,7 +32,6 @@ from .events import Event
 from .listeners import RunListeners
 from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
 from .ros.abc import RosNode, Subscription
-from .ros.timers import ticks
 from .runner import EventRunner, run_action
 from .topics import Topic, resolve_name
 
@@ -64,6 +64,10 @@ class _Watch:
         self.runner: EventRunner | None = None
         #: the timer of a deadline event (``topic.silent_for``), None for other events
         self.deadline: _Deadline | None = None
+        #: the running evaluation of an ``async def`` callable (the event skips ticks meanwhile)
+        self.polling: asyncio.Task[None] | None = None
+        #: ticks skipped by the running evaluation, logged when it ends
+        self.skipped = 0
 
 
 class _Deadline:
@@ -89,6 +93,75 @@ class _Deadline:
         if self.handle is not None:
             self.handle.cancel()
             self.handle = None
+
+
+class _Ticker:
+    """Polls the callable events of one engine that share a check rate, on one grid of loop time.
+
+    One loop timer re-armed per tick (a ``call_at`` chain) serves the whole group: a wake-up costs
+    ~70 µs of CPU, mostly in the kernel, so a timer per event multiplied it. Sync callables run
+    inline in the timer callback (no task, no generator). The grid is the multiples of the period in
+    loop time, so same-rate groups of other engines in the process wake with this one; it does not
+    drift, and after an overrun the missed ticks are skipped (logged at debug), not run as a burst. An
+    event whose ``async def`` callable still runs skips the tick; the others are not delayed by it.
+    Events that became inert (or whose engine stopped) leave the group; an empty group is disarmed.
+    """
+
+    __slots__ = ("_handle", "_loop", "_name", "_poll", "_tick", "period", "watches")
+
+    def __init__(self, period: float, poll: Callable[[_Watch], None], name: str) -> None:
+        self.period = period
+        self.watches: list[_Watch] = []
+        self._poll = poll
+        self._name = name
+        self._loop = asyncio.get_running_loop()
+        self._handle: asyncio.TimerHandle | None = None
+        self._tick = 0
+
+    def add(self, watch: _Watch) -> None:
+        self.watches.append(watch)
+        if self._handle is None:
+            self._tick = int(self._loop.time() / self.period) + 1
+            self._handle = self._loop.call_at(self._tick * self.period, self._fire)
+
+    def _fire(self) -> None:
+        try:
+            for watch in tuple(self.watches):  # a callable may add events to the group
+                runner = watch.runner
+                if watch.polling is not None:  # stays in the group until it ends, so stop() finds it
+                    watch.skipped += 1
+                elif runner is None or runner.inert:
+                    self.watches.remove(watch)
+                else:
+                    self._poll(watch)
+        finally:  # an error (the loop's handler logs it) must not end the group's polling
+            self._rearm()
+
+    def _rearm(self) -> None:
+        if not self.watches:
+            self._handle = None
+            return
+        behind = int(self._loop.time() / self.period)
+        if behind > self._tick:
+            log.debug("%s overran: %d tick(s) skipped", self._name, behind - self._tick)
+        self._tick = max(self._tick, behind) + 1
+        self._handle = self._loop.call_at(self._tick * self.period, self._fire)
+
+    def stop(self) -> list[asyncio.Task[None]]:
+        """Disarm and cancel the running evaluations; returns them, to be awaited."""
+        if self._handle is not None:
+            self._handle.cancel()
+            self._handle = None
+        running = []
+        for watch in self.watches:
+            task = watch.polling
+            if task is not None:
+                task.cancel()
+                running.append(task)
+                # reset here: a task cancelled before its first step never runs its ``finally``
+                watch.polling, watch.skipped = None, 0
+        self.watches.clear()
+        return running
 
 
 class EventEngine:
@@ -132,6 +205,8 @@ class EventEngine:
         self._index: dict[str, list[_Watch]] = {}
         #: blackboard key → the deadlines that its messages push back
         self._deadlines: dict[str, list[_Deadline]] = {}
+        #: check rate → the ticker polling the callable events of that rate (while running)
+        self._tickers: dict[float, _Ticker] = {}
         self._topics: dict[str, Topic] = {}
         self._subscriptions: dict[str, Subscription] = {}
         self._tg: TaskGroup | None = None
@@ -208,7 +283,7 @@ class EventEngine:
         return self
 
     async def _run(self, ready: asyncio.Future[None]) -> None:
-        """The engine task: hosts the task group of action runs and callable pollers."""
+        """The engine task: hosts the task group of action runs; stops the tickers when it ends."""
         try:
             async with anyio.create_task_group() as tg:
                 self._tg = tg
@@ -228,6 +303,11 @@ class EventEngine:
             elif not isinstance(exc, asyncio.CancelledError):
                 log.exception("%s: the engine task failed; its events no longer run", self.owner)
             raise
+        finally:  # also when the task group failed: no callable is polled for dead runners
+            running = [task for ticker in self._tickers.values() for task in ticker.stop()]
+            self._tickers.clear()
+            if running:
+                await asyncio.wait(running)
 
     async def __aexit__(self, *exc_info: Any) -> None:
         host, self._host = self._host, None
@@ -257,8 +337,12 @@ class EventEngine:
         watch.runner = EventRunner(watch.event, watch.actions, self._limiter, self._traced, self._finished,
                                    watch.stats, self.owner)
         self._tg.start_soon(watch.runner.serve, name=f"aiosugar-event:{watch.event.name}")
-        if watch.event.callable is not None:
-            self._tg.start_soon(self._poll, watch, name=f"aiosugar-poll:{watch.event.name}")
+        rate = watch.event.check_rate
+        if rate is not None:
+            if rate not in self._tickers:
+                self._tickers[rate] = _Ticker(1.0 / rate, self._poll,
+                                              f"{self.owner}: callable events at {rate:g} Hz")
+            self._tickers[rate].add(watch)
         if watch.deadline is not None:  # silent since the owner started watching
             watch.deadline.due = self._clock() + watch.deadline.seconds
             self._arm(watch.deadline, watch.deadline.seconds)
@@ -376,31 +460,55 @@ class EventEngine:
             data[name] = entry.msg
         runner.submit(Trigger(watch.event, self._with_arg_topics(watch, data, now), {}, now))
 
-    async def _poll(self, watch: _Watch) -> None:
+    def _poll(self, watch: _Watch) -> None:
+        """One tick of a callable event: a sync callable is evaluated now, an async one in a task."""
+        call = watch.event.callable
+        assert call is not None
+        watch.stats.evaluations += 1
+        try:
+            value = call()
+        except Exception as exc:
+            self._polled(watch, None, exc)
+            return
+        if inspect.isawaitable(value):
+            watch.polling = asyncio.get_running_loop().create_task(
+                self._await_poll(watch, value), name=f"aiosugar-poll:{watch.event.name}")
+        else:
+            self._polled(watch, value)
+
+    async def _await_poll(self, watch: _Watch, pending: Awaitable[Any]) -> None:
+        """Await an ``async def`` callable; the event skips the ticks that pass meanwhile."""
+        value: Any = None
+        error: Exception | None = None
+        try:
+            value = await pending
+        except Exception as exc:
+            error = exc
+        finally:
+            watch.polling = None
+            if watch.skipped:
+                log.debug("%s: callable of event '%s' overran: %d tick(s) skipped", self.owner,
+                          watch.event.name, watch.skipped)
+                watch.skipped = 0
+        self._polled(watch, value, error)
+
+    def _polled(self, watch: _Watch, value: Any, error: Exception | None = None) -> None:
+        """Act on a callable's result; an ``error`` or a result that is not a bool counts as False."""
         event = watch.event
-        assert event.callable is not None and event.check_rate is not None
-        async for _ in ticks(1.0 / event.check_rate, f"callable of event '{event.name}'"):
-            runner = watch.runner
-            if runner is None or runner.inert:
-                return
-            watch.stats.evaluations += 1
-            try:
-                value = event.callable()
-                if inspect.isawaitable(value):
-                    value = await value
-                if not isinstance(value, bool):
-                    raise TypeError(f"returned {value!r}, not a bool")
-            except Exception as exc:
-                watch.stats.evaluation_errors += 1
-                _limited.log(logging.WARNING, f"eval:{self.owner}:{event.id}",
-                             "%s: callable of event '%s' failed: %r; counted as False", self.owner,
-                             event.name, exc)
-                value = False
-            fire = value and not (event.on_change and watch.edge)
-            watch.edge = value
-            if fire:
-                now = self._clock()
-                runner.submit(Trigger(event, self._with_arg_topics(watch, {}, now), {}, now))
+        if error is None and not isinstance(value, bool):
+            error = TypeError(f"returned {value!r}, not a bool")
+        if error is not None:
+            watch.stats.evaluation_errors += 1
+            _limited.log(logging.WARNING, f"eval:{self.owner}:{event.id}",
+                         "%s: callable of event '%s' failed: %r; counted as False", self.owner,
+                         event.name, error)
+            value = False
+        fire = value and not (event.on_change and watch.edge)
+        watch.edge = value
+        runner = watch.runner
+        if fire and runner is not None and not runner.inert:
+            now = self._clock()
+            runner.submit(Trigger(event, self._with_arg_topics(watch, {}, now), {}, now))
 
     # -- actions and outcomes ----------------------------------------------------------------
 

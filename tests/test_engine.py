@@ -4,6 +4,7 @@ Evaluation is inline in ``feed``, so trigger counters are exact right after each
 """
 
 import asyncio
+import itertools
 import logging
 import threading
 import time
@@ -16,7 +17,7 @@ from std_msgs.msg import Bool, Float32, Float64MultiArray
 from aiosugar import Action, Event, EventEngine, MissingTriggerData, Topic
 
 from .engine_helpers import Clock, Recorder, take_runs
-from .waiting import matched
+from .waiting import matched, until
 
 A = Topic("a", "Float32")
 B = Topic("b", "Float32")
@@ -412,6 +413,134 @@ async def test_callable_with_a_non_bool_result_is_an_error(caplog) -> None:
                     await asyncio.sleep(0.01)
     assert engine.stats(event).triggers == 0
     assert "returned 1, not a bool" in caplog.text
+
+
+def _poll_tasks() -> list[asyncio.Task]:
+    return [t for t in asyncio.all_tasks() if t.get_name().startswith("aiosugar-poll")]
+
+
+async def test_callable_events_of_one_rate_share_one_ticker() -> None:
+    fast = [Event(lambda: False, check_rate=100), Event(lambda: False, check_rate=100)]
+    slow = Event(lambda: False, check_rate=20)
+    engine = EventEngine()
+    for event in (*fast, slow):
+        engine.add(event, Recorder().action())
+    async with engine:
+        tickers = engine._tickers
+        assert set(tickers) == {100.0, 20.0}
+        assert [w.event for w in tickers[100.0].watches] == fast
+        await until(lambda: engine.stats(fast[0]).evaluations >= 10)
+        assert _poll_tasks() == []  # sync callables are evaluated in the timer callback
+        counts = [engine.stats(e).evaluations for e in fast]
+    assert abs(counts[0] - counts[1]) <= 1  # one grid: both are evaluated on every tick
+
+
+async def test_a_slow_async_callable_skips_ticks_without_delaying_its_group(caplog) -> None:
+    running = peak = 0
+    started: list[float] = []
+    quick_at: list[float] = []
+
+    async def slow() -> bool:
+        nonlocal running, peak
+        running += 1
+        peak = max(peak, running)
+        started.append(asyncio.get_running_loop().time())
+        await asyncio.sleep(0.05)  # five periods
+        running -= 1
+        return False
+
+    def quick() -> bool:
+        quick_at.append(asyncio.get_running_loop().time())
+        return False
+
+    slow_event, quick_event = Event(slow, check_rate=100), Event(quick, check_rate=100)
+    engine = EventEngine()
+    for event in (slow_event, quick_event):
+        engine.add(event, Recorder().action())
+    with caplog.at_level(logging.DEBUG, logger="aiosugar.engine"):
+        async with engine:
+            await until(lambda: len(started) >= 5)
+            assert len(_poll_tasks()) == 1  # the slow one's evaluation, nothing queued
+    assert peak == 1, "ticks of one event overlapped"
+    assert min(b - a for a, b in itertools.pairwise(started)) >= 0.049  # skipped, not queued
+    assert len(quick_at) >= 2 * len(started)  # the sync sibling kept its rate meanwhile
+    assert "callable of event" in caplog.text and "tick(s) skipped" in caplog.text
+
+
+async def test_an_overrunning_tick_skips_the_missed_ticks_of_the_group(caplog) -> None:
+    at: list[float] = []
+
+    def blocking_once() -> bool:  # one slow sync callable delays its whole group (and the loop)
+        if len(at) == 3:
+            time.sleep(0.045)
+        return False
+
+    def sibling() -> bool:
+        at.append(asyncio.get_running_loop().time())
+        return False
+
+    engine = EventEngine(owner="grid")
+    engine.add(Event(sibling, check_rate=100), Recorder().action())  # first: it stamps the tick
+    engine.add(Event(blocking_once, check_rate=100), Recorder().action())
+    with caplog.at_level(logging.DEBUG, logger="aiosugar.engine"):
+        async with engine:
+            await until(lambda: len(at) >= 10)
+    assert "grid: callable events at 100 Hz overran" in caplog.text
+    assert len(at) < (at[-1] - at[0]) / 0.01 + 2  # one evaluation per grid tick at most: no burst
+
+
+async def test_an_event_leaving_its_group_leaves_the_others_polling() -> None:
+    polls = 0
+
+    def counting() -> bool:
+        nonlocal polls
+        polls += 1
+        return False
+
+    once, kept = Event(lambda: True, handle_once=True), Event(counting)
+    engine = EventEngine()
+    engine.add(once, Recorder().action())
+    engine.add(kept, Recorder().action())
+    async with engine:
+        await engine.wait_for(once, 10)  # handle_once: inert after its first run
+        ticker = engine._tickers[once.check_rate]
+        await until(lambda: [w.event for w in ticker.watches] == [kept])
+        before = polls
+        await until(lambda: polls >= before + 5)
+        late = Event(lambda: True, handle_once=True)  # added to the running engine: joins the group
+        engine.add(late, Recorder().action())
+        assert [w.event for w in ticker.watches] == [kept, late]
+        await engine.wait_for(late, 10)
+    assert engine.stats(once).evaluations == 1 and engine.stats(once).runs == 1
+
+
+async def test_shutdown_stops_tickers_and_cancels_running_evaluations() -> None:
+    cancelled = asyncio.Event()
+    in_flight = asyncio.Event()
+
+    async def forever() -> bool:
+        in_flight.set()
+        try:
+            await asyncio.sleep(60)
+        finally:
+            cancelled.set()
+        return False
+
+    hanging, quick = Event(forever, check_rate=50), Event(lambda: False, check_rate=50)
+    engine = EventEngine()
+    for event in (hanging, quick):
+        engine.add(event, Recorder().action())
+    for _ in range(2):  # and it polls again when entered again
+        cancelled.clear()
+        in_flight.clear()
+        async with engine:
+            await asyncio.wait_for(in_flight.wait(), 10)
+            started = time.monotonic()
+        assert time.monotonic() - started < 1.0
+        assert cancelled.is_set() and engine._tickers == {} and _poll_tasks() == []
+        evaluations = engine.stats(quick).evaluations
+        await asyncio.sleep(0.1)
+        assert engine.stats(quick).evaluations == evaluations
 
 
 def test_bad_event_and_action_declarations() -> None:
