@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ctypes
+import gc
 import importlib
 import json
 import os
@@ -79,6 +80,11 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         _send(sock, {"error": f"{type(exc).__name__}: {exc}"})
         return 1
+    # what is imported now lives as long as every child: keep the collector off it, so a child
+    # neither scans it at each full collection nor copies its pages (a collection writes into
+    # every object it scans)
+    gc.collect()
+    gc.freeze()
     _send(sock, {"ready": os.getpid()})
     return _serve(sock)
 
