@@ -321,13 +321,14 @@ def discovery(profile: bool) -> str:
     return "Fast DDS defaults"
 
 
-async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan, profile: bool = True
-                        ) -> dict[str, Any]:
+async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan, profile: bool = True,
+                        callables: bool = True) -> dict[str, Any]:
     """The idle recipe in a process of its own: the CPU of it and of its component processes,
     and their resident memory once ACTIVE."""
     how = discovery(profile)
     argv = [sys.executable, "-m", "benchmarks.launch_recipe", "--run-type", run_type,
-            *(["--check-rate", str(check_rate)] if check_rate else [])]
+            *(["--check-rate", str(check_rate)] if check_rate else []),
+            *([] if callables else ["--no-callables"])]
     recipe = await procfs.Spawned.start(argv)
     watched: dict[int, int] = {}
     try:
@@ -347,7 +348,7 @@ async def idle_launcher(run_type: str, check_rate: float | None, plan: Plan, pro
         stop_s = time.monotonic() - stopping
         leftovers = await procfs.end_leftovers(watched)  # a recipe killed leaves its children
     return {"run_type": run_type, "check_rate": check_rate or "default", "discovery": how,
-            "components": len(components), "fork_servers": len(servers),
+            "callables": callables, "components": len(components), "fork_servers": len(servers),
             "events": 2 * launch_recipe.IDLE_COMPONENTS, **window,
             "launcher_cpu_pct": window["cpu_pct"][0], "component_rss_kib": rss, "component_pss_kib": pss,
             "component_rss_kib_after": rss_after, "launcher_rss_kib": launcher_rss, "exit_code": exit_code,
@@ -387,4 +388,6 @@ LAUNCH_CASES: dict[str, EngineCase] = {case.id: case for case in (
     EngineCase("launch-idle-event-10hz", functools.partial(idle_launcher, "event", 10.0)),
     EngineCase("launch-idle-bare", idle_bare),
     EngineCase("launch-idle-defaults", functools.partial(idle_launcher, "timed", None, profile=False)),
-    EngineCase("launch-idle-bare-defaults", functools.partial(idle_bare, profile=False)))}
+    EngineCase("launch-idle-bare-defaults", functools.partial(idle_bare, profile=False)),
+    EngineCase("launch-idle-topics-defaults",
+               functools.partial(idle_launcher, "timed", None, profile=False, callables=False)))}

@@ -2,7 +2,8 @@
 
 Component processes import this module to construct their component, so nothing runs at import
 (the ROS domain is claimed by the runner, whose environment every process inherits). As a program,
-``python -m benchmarks.launch_recipe [--components N] [--check-rate HZ] [--run-type TYPE]``
+``python -m benchmarks.launch_recipe [--components N] [--check-rate HZ] [--run-type TYPE]
+[--no-callables]``
 brings up the idle recipe, prints ``ready`` once every component is ACTIVE and runs until SIGINT.
 """
 
@@ -70,24 +71,25 @@ def bringup_recipe(components: int) -> Launcher:
 
 
 def idle_recipe(components: int = IDLE_COMPONENTS, check_rate: float | None = None,
-                run_type: str = "timed") -> Launcher:
+                run_type: str = "timed", callables: bool = True) -> Launcher:
     """``components`` component processes and ``2 * components`` events: per component but the
     last, a topic event running its action and a topic event running the Monitor's
-    publish_message; a callable event running the last component's action (a bridge) and one
-    running publish_message (polled by the Monitor at ``check_rate``)."""
+    publish_message; for the last, the same pair as callable events (the component's over a
+    bridge; polled by the Monitor at ``check_rate``), or as topic events if not ``callables``."""
     stampers = [Stamper(f"idle_{i}", run_type) for i in range(components)]
     events: dict[Event, list[Action]] = {}
-    for i, stamper in enumerate(stampers[:-1]):
+    for i, stamper in enumerate(stampers if not callables else stampers[:-1]):
         to_component = Topic(f"{TOPIC}_idle_c{i}", Float64, qos_profile=QOS)
         to_monitor = Topic(f"{TOPIC}_idle_m{i}", Float64, qos_profile=QOS)
         events[Event(to_component.msg.data > 0.0, name=f"to_component_{i}")] = [
             Action(stamper.on_stamp, args=(to_component.msg.data,))]
         events[Event(to_monitor.msg.data > 0.0, name=f"to_monitor_{i}")] = [
             actions.publish_message(ALARM, Float64(data=1.0))]
-    events[Event(never, check_rate=check_rate, name="callable_to_component")] = [
-        Action(stampers[-1].on_signal)]
-    events[Event(never, check_rate=check_rate, name="callable_to_monitor")] = [
-        actions.publish_message(ALARM, Float64(data=1.0))]
+    if callables:
+        events[Event(never, check_rate=check_rate, name="callable_to_component")] = [
+            Action(stampers[-1].on_signal)]
+        events[Event(never, check_rate=check_rate, name="callable_to_monitor")] = [
+            actions.publish_message(ALARM, Float64(data=1.0))]
     launcher = Launcher()
     launcher.add_pkg(stampers, events_actions=events, multiprocessing=True)
     return launcher
@@ -104,8 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--components", type=int, default=IDLE_COMPONENTS)
     parser.add_argument("--check-rate", type=float, default=None, help="Hz (default: the Event default)")
     parser.add_argument("--run-type", default="timed", help="the components' run_type (default timed)")
+    parser.add_argument("--no-callables", action="store_true", help="topic events only (none polled)")
     args = parser.parse_args(argv)
-    launcher = idle_recipe(args.components, args.check_rate, args.run_type)
+    launcher = idle_recipe(args.components, args.check_rate, args.run_type, callables=not args.no_callables)
     # on SIGINT the runner cancels serve(), the launcher shuts everything down, run() raises
     with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner, contextlib.suppress(KeyboardInterrupt):
         runner.run(serve(launcher))

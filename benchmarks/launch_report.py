@@ -14,7 +14,9 @@ IDLE_CASES = {"launch-idle": "launcher, defaults (timed components at 100 Hz, ca
               "launch-idle-event-10hz": "launcher, run_type='event' components, callables at 10 Hz",
               "launch-idle-bare": "bare rclpy: 1 node + 5 lifecycle-node processes (spinning)",
               "launch-idle-defaults": "launcher, defaults, Fast DDS's default discovery (no test profile)",
-              "launch-idle-bare-defaults": "bare rclpy, 1 + 5 processes, Fast DDS's default discovery"}
+              "launch-idle-bare-defaults": "bare rclpy, 1 + 5 processes, Fast DDS's default discovery",
+              "launch-idle-topics-defaults": "launcher, 10 topic events (none polled), Fast DDS's default "
+                                             "discovery"}
 
 
 def _floor(results: Results) -> float | None:

@@ -43,7 +43,7 @@ class Plan:
     pulse_rate: float = 50.0
     bringup_repeats: int = 5
     bringup_components: int = 10
-    launch_idle_seconds: float = 10.0
+    launch_idle_seconds: float = 30.0
     bare_processes: int = 5
 
     def quick(self) -> Plan:
