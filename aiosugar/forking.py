@@ -116,7 +116,10 @@ class ForkServer:
         try:
             env = {**os.environ, "PYTHONUNBUFFERED": "1"}
             message = {"spawn": request_id, "name": name, "env": env, "cwd": os.getcwd()}
-            await self._send(json.dumps(message).encode(), child_ends)
+            try:
+                await self._send(json.dumps(message).encode(), child_ends)
+            except OSError as exc:  # it died under us
+                raise RuntimeError(f"the fork server could not be reached: {exc}") from exc
             pid = await asyncio.shield(answer)
         except BaseException:
             for fd in (stdin_write, output_read, control_read):
@@ -139,10 +142,7 @@ class ForkServer:
         if self._starting is not None and not self._starting.done():
             self._starting.cancel()
             await asyncio.gather(self._starting, return_exceptions=True)
-        if self._sock is not None:
-            asyncio.get_running_loop().remove_reader(self._sock)
-            self._sock.close()
-            self._sock = None
+        self._disconnect()
         if self._proc is not None:
             try:
                 await asyncio.wait_for(self._proc.wait(), 5.0)
@@ -160,8 +160,10 @@ class ForkServer:
             self._starting.add_done_callback(_retrieved)
 
     async def _started(self) -> None:
-        if self._sock is not None and self._proc is not None and self._proc.returncode is None:
-            return
+        if self._sock is not None and self._proc is not None:
+            if self._proc.returncode is None:
+                return
+            self._lost()  # it died, and its socket's end is not read yet
         self.prestart()
         assert self._starting is not None
         await asyncio.shield(self._starting)
@@ -252,14 +254,18 @@ class ForkServer:
 
     def _lost(self) -> None:
         """The template ended (killed?): fail the spawns in flight; start again on the next one."""
-        assert self._sock is not None
-        asyncio.get_running_loop().remove_reader(self._sock)
-        self._sock.close()
-        self._sock = None
         log.error("the fork server exited unexpectedly; the next component process starts a new one")
         for answer in self._spawning.values():
             if not answer.done():
                 answer.set_exception(RuntimeError("the fork server exited during a spawn"))
+        self._disconnect()
+
+    def _disconnect(self) -> None:
+        """Close our end; children still running are watched through their pidfds from now on."""
+        if self._sock is not None:
+            asyncio.get_running_loop().remove_reader(self._sock)
+            self._sock.close()
+            self._sock = None
         for child in self._children.values():
             child.template_died()
         self._children.clear()
