@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+from collections.abc import Mapping
 from typing import Any
 
 #: commands a component process accepts (the component's lifecycle actions)
@@ -28,6 +29,19 @@ def parse(raw: bytes) -> dict[str, Any]:
     if not isinstance(message, dict):
         raise ValueError(f"control message must be a JSON object, not {raw[:80]!r}")
     return message
+
+
+def settle(pending: Mapping[Any, asyncio.Future[Any]], key: Any, message: dict[str, Any], who: str,
+           field: str) -> None:
+    """Answer the future waiting for ``key`` (if any still waits): with the message's ``field``,
+    or with a ``RuntimeError`` naming ``who`` when the ``message`` reports an error."""
+    future = pending.get(key)
+    if future is None or future.done():
+        return
+    if "error" in message:
+        future.set_exception(RuntimeError(f"{who}: {message['error']}"))
+    else:
+        future.set_result(message.get(field))
 
 
 async def reader(fd: int) -> asyncio.StreamReader:

@@ -244,13 +244,8 @@ class ForkServer:
             else:
                 child.reported(code)
         elif "spawned" in message:
-            answer = self._spawning.get(message["spawned"])
-            if answer is None or answer.done():
-                return
-            if "error" in message:
-                answer.set_exception(RuntimeError(f"the fork server could not spawn: {message['error']}"))
-            else:
-                answer.set_result(int(message["pid"]))
+            _control.settle(self._spawning, message["spawned"], message, "the fork server could not spawn",
+                            "pid")
 
     def _lost(self) -> None:
         """The template ended (killed?): fail the spawns in flight; start again on the next one."""

@@ -198,13 +198,8 @@ class ComponentProcess:
                 self._state = self.last_state = str(message["state"])
                 self._attached.set()
             elif "reply" in message:
-                future = self._pending.get(message["reply"])
-                if future is None or future.done():
-                    continue
-                if "error" in message:
-                    future.set_exception(RuntimeError(f"component '{self.name}': {message['error']}"))
-                else:
-                    future.set_result(message.get("result"))
+                _control.settle(self._pending, message["reply"], message, f"component '{self.name}'",
+                                "result")
 
     async def _watch_exit(self) -> None:
         assert self._proc is not None
