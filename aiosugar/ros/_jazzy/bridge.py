@@ -59,11 +59,10 @@ class JazzyBridge(RosBridge):
             thread = ExecutorThread(context, self._executor_kind, loop)
             # A hidden node keeps the DDS participant until aclose(): the participant goes with
             # the context's last node, and destroying it while the executor thread runs can
-            # deadlock (Fast DDS waits for a listener that waits for the GIL). It also carries
-            # the thread's wake-up topic.
+            # deadlock (Fast DDS waits for a listener that waits for the GIL).
             self._keeper = Node(_KEEPER_NODE, context=context, enable_rosout=False,
                                 start_parameter_services=False)
-            thread.wake_through(self._keeper)
+            thread.add_node(self._keeper)
         except BaseException:
             context.shutdown()
             raise

@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import os
 import threading
 from typing import Literal
 
@@ -13,8 +12,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
-from rclpy.publisher import Publisher
-from std_msgs.msg import Empty
+from rclpy.task import Future
 
 from ..._log import RateLimitedLog
 
@@ -23,11 +21,13 @@ _limited = RateLimitedLog(log)
 
 ExecutorKind = Literal["events", "single"]
 
-# ``spin()`` of EventsExecutor is broken in rclpy 7.1.6 (100 % CPU, no callbacks); a loop of
-# ``spin_once`` with a timeout works. Its ``wake()`` does not end a ``spin_once`` (a stop waited
-# out the timeout: ~1 s per bridge at every shutdown), so ``stop`` also sends the thread a message
-# of its own (ends it in ~1 ms); the timeout only bounds a stop whose message is lost. It costs
-# no CPU while idle.
+# ``spin()`` of EventsExecutor is broken in rclpy 7.1.6 (100 % CPU, no callbacks). A loop of
+# ``spin_once`` went back to Python after every callback, taking the GIL again just as the loop,
+# woken for the message, wanted it (post → the loop's drain: median 33 µs, 16 µs without, on a
+# 2-core VM). ``spin_until_future_complete`` stays in rclpy between callbacks until its future is
+# done or the timeout passes; ``stop`` completes the future, which ends the spin at once (``wake()``
+# does not end a spin of EventsExecutor in rclpy 7.1.6). The timeout only bounds one spin; it
+# costs no CPU while idle.
 _SPIN_TIMEOUT_S = 1.0
 _ERROR_BACKOFF_S = 0.01
 
@@ -35,8 +35,8 @@ _ERROR_BACKOFF_S = 0.01
 class ExecutorThread:
     """Runs an rclpy executor until stopped; callbacks it runs only post to the loop's Inbox.
 
-    An exception escaping ``spin_once`` (a broken entity, a bug in rclpy) is logged and the thread
-    keeps serving the other entities.
+    An exception escaping a spin (a broken entity, a bug in rclpy) is logged and the thread keeps
+    serving the other entities.
     """
 
     def __init__(self, context: Context, kind: ExecutorKind, loop: asyncio.AbstractEventLoop) -> None:
@@ -51,18 +51,12 @@ class ExecutorThread:
         self._stopping = threading.Event()
         self._stopped: asyncio.Future[None] = loop.create_future()
         self._thread = threading.Thread(target=self._run, name="aiosugar-ros-executor", daemon=True)
-        self._waker: Publisher | None = None
+        #: what the current spin runs until: ``stop`` completes it (a new one per spin, so done
+        #: callbacks do not pile up on one future)
+        self._spin_until = Future()
 
     def start(self) -> None:
         self._thread.start()
-
-    def wake_through(self, node: rclpy.node.Node) -> None:
-        """Spin ``node`` too, with a subscription that ``stop`` publishes to (a hidden topic of
-        this thread's own)."""
-        topic = f"~/_wake_{os.getpid()}_{id(self):x}"
-        node.create_subscription(Empty, topic, lambda _: None, 1)
-        self._waker = node.create_publisher(Empty, topic, 1)
-        self.add_node(node)
 
     def add_node(self, node: rclpy.node.Node) -> None:
         self.executor.add_node(node)
@@ -72,10 +66,8 @@ class ExecutorThread:
 
     async def stop(self, timeout: float) -> None:
         """Stop spinning and join the thread without blocking the loop."""
-        self._stopping.set()
-        self.executor.wake()
-        if self._waker is not None:
-            self._waker.publish(Empty())
+        self._stopping.set()  # before completing the future: a spin that starts after sees it set
+        self._spin_until.set_result(None)
         try:
             await asyncio.wait_for(asyncio.shield(self._stopped), timeout)
         except TimeoutError:
@@ -84,9 +76,14 @@ class ExecutorThread:
 
     def _run(self) -> None:
         try:
-            while not self._stopping.is_set() and self._context.ok():
+            while True:
+                # the future of this spin is in place before the check: ``stop`` completes either
+                # this one (the spin returns at once) or the previous one after setting the flag
+                self._spin_until = until = Future()
+                if self._stopping.is_set() or not self._context.ok():
+                    break
                 try:
-                    self.executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
+                    self.executor.spin_until_future_complete(until, timeout_sec=_SPIN_TIMEOUT_S)
                 except ExternalShutdownException:
                     break
                 except Exception as exc:
