@@ -39,7 +39,11 @@ class Action:
                              f"not {timeout!r}")
         self.timeout = timeout
         self.is_async = _is_async(method)
-        self._dynamic = bool(self.topics())
+        #: the dynamic arguments, in argument order: (position or keyword, topic name, path, the
+        #: MsgPath), resolved once here rather than per run
+        self._fills: tuple[tuple[int | str, str, tuple[str | int, ...], MsgPath], ...] = tuple(
+            (slot, value.topic_.name, value.path_, value)
+            for slot, value in (*enumerate(self.args), *self.kwargs.items()) if isinstance(value, MsgPath))
         self._check_signature()
 
     def topics(self) -> tuple[Topic, ...]:
@@ -49,21 +53,20 @@ class Action:
 
     def bind(self, data: Mapping[str, Any]) -> tuple[tuple[Any, ...], dict[str, Any]]:
         """Arguments for one run; ``data`` maps topic names to the trigger's messages."""
-        if not self._dynamic:
+        if not self._fills:
             return self.args, self.kwargs
-        args = tuple(self._fill(value, data) for value in self.args)
-        kwargs = {key: self._fill(value, data) for key, value in self.kwargs.items()}
-        return args, kwargs
-
-    def _fill(self, value: Any, data: Mapping[str, Any]) -> Any:
-        if not isinstance(value, MsgPath):
-            return value
-        msg = data.get(value.topic_.name)
-        found, filled = (False, None) if msg is None else resolve_path(msg, value.path_)
-        if not found:
-            raise MissingTriggerData(f"action '{self.name}': no valid message on '{value.topic_.name}' "
-                                     f"for argument {value!r}")
-        return filled
+        args, kwargs = list(self.args), dict(self.kwargs)
+        for slot, topic, path, source in self._fills:  # one loop, no call per argument: a hot path
+            msg = data.get(topic)
+            found, value = (False, None) if msg is None else resolve_path(msg, path)
+            if not found:
+                raise MissingTriggerData(f"action '{self.name}': no valid message on '{topic}' for "
+                                         f"argument {source!r}")
+            if isinstance(slot, int):
+                args[slot] = value
+            else:
+                kwargs[slot] = value
+        return tuple(args), kwargs
 
     def _check_signature(self) -> None:
         try:

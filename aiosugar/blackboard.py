@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class Entry:
-    """One reception: the message, when it arrived (monotonic seconds) and a unique id."""
+class Entry(NamedTuple):
+    """One reception: the message, when it arrived (monotonic seconds) and a unique id.
+
+    Immutable. A named tuple so that ``put``, on every message's path, builds it with
+    ``tuple.__new__``: no Python-level constructor (a frozen dataclass's costs ~3x more).
+    """
 
     msg: Any
     stamp: float
     reception: int
+
+
+_new_entry = tuple.__new__
 
 
 class Blackboard:
@@ -33,7 +38,7 @@ class Blackboard:
         self._ttl[key] = max(ttl, self._ttl.get(key, 0.0))
 
     def put(self, key: str, msg: Any, now: float) -> Entry:
-        entry = self._entries[key] = Entry(msg, now, next(self._receptions))
+        entry = self._entries[key] = _new_entry(Entry, (msg, now, next(self._receptions)))
         return entry
 
     def get(self, key: str, now: float) -> Entry | None:

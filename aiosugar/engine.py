@@ -408,10 +408,16 @@ class EventEngine:
             return
         if not fire:
             return
-        receptions = {watch.keys[name]: entry.reception for name, entry in fresh.items()}
+        if watch.single is not None:  # no comprehensions: each is a call on the way to the action
+            receptions = {watch.keys[watch.single]: fed.reception}
+            data = {watch.single: fed.msg}
+        else:
+            receptions = {watch.keys[name]: entry.reception for name, entry in fresh.items()}
+            data = {name: entry.msg for name, entry in valid.items()}
         watch.processed.update(receptions)
-        data = {name: entry.msg for name, entry in valid.items()}
-        runner.submit(Trigger(event, self._with_arg_topics(watch, data, now), receptions, now))
+        if watch.arg_topics:
+            data = self._with_arg_topics(watch, data, now)
+        runner.submit(Trigger(event, data, receptions, now))
 
     def _views(self, watch: _Watch, now: float) -> tuple[dict[str, Entry], dict[str, Entry]]:
         """The event's valid entries (within TTL) and, among them, those it has not fired on."""

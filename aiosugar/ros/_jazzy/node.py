@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -45,8 +46,9 @@ class JazzyNode(RosNode):
                   handler: MessageHandler | None = None, buffer: int = 1000) -> Subscription:
         cls = resolve_type(msg_type, "msg")
         sub = Subscription(topic, handler, buffer, on_close=lambda: self._close_subscription(sub, rcl_sub))
-        post, deliver = self._inbox.post, sub.deliver
-        rcl_sub = self.rcl.create_subscription(cls, topic, lambda msg: post(deliver, msg), qos)
+        # a partial, not a lambda: one Python frame less on the executor thread before it wakes the loop
+        hand_off = functools.partial(self._inbox.post, sub.deliver)
+        rcl_sub = self.rcl.create_subscription(cls, topic, hand_off, qos)
         sub.topic = rcl_sub.topic_name
         self._subscriptions.append(sub)
         return sub
