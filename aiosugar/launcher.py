@@ -257,6 +257,10 @@ class Launcher:
             except TimeoutError:
                 process = self._processes[name]
                 if process.returncode is not None:
+                    if self._processes.respawns:  # its respawn waits for the new process to answer
+                        log.info("component '%s' %s before it answered; it is respawned", name,
+                                 process.how_it_ended)
+                        return
                     raise ProcessExitedError(f"component '{name}' {process.how_it_ended} "
                                              "before it answered") from None
                 log.debug("component '%s' not answering execute_method yet", name)

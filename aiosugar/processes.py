@@ -74,6 +74,11 @@ class ComponentProcesses:
         launch = None if self._forkserver is None else functools.partial(self._forkserver.spawn, name)
         return ComponentProcess(name, spec, on_exit=self._exited, launch=launch)
 
+    @property
+    def respawns(self) -> bool:
+        """Whether a process that dies is respawned (a ``RespawnPolicy`` was given)."""
+        return self._policy is not None
+
     def __contains__(self, name: object) -> bool:
         return name in self._processes
 
