@@ -7,7 +7,7 @@ component processes starts this template once instead. It imports what every com
 needs (``PRELOAD``), never initialises ROS (no participant, no DDS thread) and runs no event
 loop; then for each request it forks a child that runs ``aiosugar.process`` as if started by
 ``python -m``. The imports are then shared copy-on-write, and a child starts in a fraction of
-the time. The one thread importing rclpy starts is LTTng-UST's (ROS 2 tracing: two listener
+the time. The only threads importing rclpy starts are LTTng-UST's (ROS 2 tracing: two listener
 threads that wait for a tracing session daemon); children have none, so an LTTng session does
 not trace forked component processes unless ``liblttng-ust-fork.so`` is preloaded (or
 ``AIOSUGAR_SPAWN=exec`` is set).
