@@ -57,12 +57,11 @@ class JazzyBridge(RosBridge):
                    signal_handler_options=SignalHandlerOptions.NO)
         try:
             thread = ExecutorThread(context, self._executor_kind, loop)
-            # A hidden node keeps the DDS participant until aclose(): the participant goes with
-            # the context's last node, and destroying it while the executor thread runs can
-            # deadlock (Fast DDS waits for a listener that waits for the GIL).
+            # A hidden node, never spun, keeps the DDS participant until aclose(): the participant
+            # goes with the context's last node, and destroying it while the executor thread runs
+            # can deadlock (Fast DDS waits for a listener that waits for the GIL).
             self._keeper = Node(_KEEPER_NODE, context=context, enable_rosout=False,
                                 start_parameter_services=False)
-            thread.add_node(self._keeper)
         except BaseException:
             context.shutdown()
             raise
