@@ -74,14 +74,7 @@ def remove_segments_of_dead(paths: Iterable[str]) -> list[str]:
     """Unlink the segments a dead participant owned, even while others still map them: their
     names are unique to it and never opened again, and a mapping outlives its name (other
     processes keep their mappings until they exit, so the orphan rule would never apply)."""
-    removed = []
-    for path in sorted(own_segments(paths)):
-        try:
-            os.unlink(path)
-            removed.append(path)
-        except FileNotFoundError:
-            pass
-    return removed
+    return _unlink(own_segments(paths))
 
 
 def orphans(paths: Iterable[str]) -> set[str]:
@@ -102,8 +95,13 @@ def _port_file(path: str) -> str:
 
 def remove_orphans(paths: Iterable[str]) -> list[str]:
     """Remove those of ``paths`` that no live process maps or holds open; returns the removed."""
+    return _unlink(orphans(paths))
+
+
+def _unlink(paths: Iterable[str]) -> list[str]:
+    """Unlink ``paths`` (in order); those removed here (one gone meanwhile is not an error)."""
     removed = []
-    for path in sorted(orphans(paths)):
+    for path in sorted(paths):
         try:
             os.unlink(path)
             removed.append(path)
