@@ -152,12 +152,12 @@ class Launcher:
                                "'if __name__ == \"__main__\":'")
         plan = self.routing()  # every routing error before anything starts
         routed = self._component_routes(plan)
+        in_child = [component for component in self._components if component.node_name in self._in_child]
         specs = {component.node_name: spec.encode(spec.ProcessSpec(
                      component, routed[component.node_name], self.namespace,
                      self._log_levels.get(component.node_name)))
-                 for component in self._components if component.node_name in self._in_child}
-        modules = {type(component).__module__ for component in self._components
-                   if component.node_name in self._in_child} - {"__main__"}
+                 for component in in_child}
+        modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
                                              preload=tuple(sorted(modules)))
