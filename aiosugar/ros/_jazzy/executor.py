@@ -26,9 +26,11 @@ ExecutorKind = Literal["events", "single"]
 # woken for the message, wanted it (post → the loop's drain: median 33 µs, 16 µs without, on a
 # 2-core VM). ``spin_until_future_complete`` stays in rclpy between callbacks until its future is
 # done or the timeout passes; ``stop`` completes the future, which ends the spin at once (``wake()``
-# does not end a spin of EventsExecutor in rclpy 7.1.6). The timeout only bounds one spin; it
-# costs no CPU while idle.
-_SPIN_TIMEOUT_S = 1.0
+# does not end a spin of EventsExecutor in rclpy 7.1.6), and so does a context shut down. A spin
+# that times out costs a wake-up of the thread (~0.3 ms of CPU on this VM: 0.03 % of a core, in
+# every process, at one a second), so the timeout is an hour; ``timeout_sec=None`` is no
+# option: EventsExecutor 7.1.6 then holds the GIL and every other thread of the process stops.
+_SPIN_TIMEOUT_S = 3600.0
 _ERROR_BACKOFF_S = 0.01
 
 
