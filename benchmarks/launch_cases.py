@@ -7,7 +7,8 @@
   come from the action traces (wall clock), so every publisher stamps with ``time.time()``;
 - bringup of component processes to ACTIVE against bare rclpy processes, alternating;
 - idle CPU of a launcher (its process and every component process) and the resident memory of a
-  component process, against bare rclpy lifecycle-node processes.
+  component process, against bare rclpy lifecycle-node processes, and what a loop timer at the
+  callable events' default rate costs alone.
 
 Each case runs in a worker process of its own (see ``worker.py``), like the other suites.
 """
@@ -27,6 +28,7 @@ from typing import Any
 
 from aiosugar_interfaces.msg import ActionTrace
 
+from aiosugar.events import DEFAULT_CHECK_RATE
 from aiosugar.launcher import PROCESS_GRACE_S
 from benchmarks import launch_recipe, procfs
 from benchmarks.cases import run_raw, run_threaded
@@ -65,6 +67,22 @@ BARE_NODE = _BARE.format(imports="", create="rclpy.create_node")
 #: the memory and idle baseline: a bare rclpy process with one lifecycle node, spinning
 BARE_LIFECYCLE_NODE = _BARE.format(imports="from rclpy.lifecycle import LifecycleNode",
                                    create="LifecycleNode")
+
+#: the polling floor: uvloop running nothing but a loop timer at ``argv[1]`` Hz, what any poll at
+#: that rate costs on this machine before it does any work
+TIMER_FLOOR = """
+import asyncio, contextlib, sys, uvloop
+period = 1.0 / float(sys.argv[1])
+async def main():
+    loop = asyncio.get_running_loop()
+    def tick():
+        loop.call_later(period, tick)
+    loop.call_later(period, tick)
+    print("ready", flush=True)
+    await asyncio.Future()
+with contextlib.suppress(KeyboardInterrupt):
+    uvloop.run(main())
+"""
 
 
 class Pulse:
@@ -375,6 +393,17 @@ async def idle_bare(plan: Plan, profile: bool = True) -> dict[str, Any]:
             "lifecycle_rss_kib_after": rss_after}
 
 
+async def idle_timer_floor(plan: Plan) -> dict[str, Any]:
+    """The CPU of a process whose loop only ticks at the callable events' default check rate."""
+    child = await procfs.Spawned.python(TIMER_FLOOR, str(DEFAULT_CHECK_RATE))
+    try:
+        await child.ready()
+        window = await idle_window([child.pid], plan)
+    finally:
+        await child.stop()
+    return {"rate_hz": DEFAULT_CHECK_RATE, **window}
+
+
 #: every launch case, in run order, by id
 LAUNCH_CASES: dict[str, EngineCase] = {case.id: case for case in (
     EngineCase("launch-raw-events", functools.partial(raw_floor, "events")),
@@ -390,4 +419,5 @@ LAUNCH_CASES: dict[str, EngineCase] = {case.id: case for case in (
     EngineCase("launch-idle-defaults", functools.partial(idle_launcher, "timed", None, profile=False)),
     EngineCase("launch-idle-bare-defaults", functools.partial(idle_bare, profile=False)),
     EngineCase("launch-idle-topics-defaults",
-               functools.partial(idle_launcher, "timed", None, profile=False, callables=False)))}
+               functools.partial(idle_launcher, "timed", None, profile=False, callables=False)),
+    EngineCase("launch-idle-timer-floor", idle_timer_floor))}
