@@ -10,6 +10,7 @@ import argparse
 import json
 import os
 import platform
+import signal
 import subprocess
 import sys
 import time
@@ -71,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="smaller sample counts (smoke run)")
     parser.add_argument("--out", type=Path, help="JSON output (default benchmarks/results/SUITE.json)")
     args = parser.parse_args(argv)
+    # a run started in the background from a non-interactive shell inherits SIGINT ignored, and so
+    # would every process it starts: the cases stop theirs with SIGINT
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     suite_name = args.suite_option or args.suite
     suite = SUITES[suite_name]
     out: Path = args.out or suite.out
