@@ -27,16 +27,17 @@ from collections.abc import Awaitable, Callable
 from typing import Any
 
 from aiosugar_interfaces.msg import ActionTrace
+from std_msgs.msg import Float64
 
 from aiosugar.events import DEFAULT_CHECK_RATE
 from aiosugar.launcher import PROCESS_GRACE_S
 from benchmarks import launch_recipe, procfs
-from benchmarks.cases import run_raw, run_threaded
+from benchmarks.cases import rclpy_node, run_raw, run_threaded, spinning
 from benchmarks.engine_cases import EngineCase, Phase, alternating_latency
 from benchmarks.launch_recipe import FLOW1, FLOW2
 from benchmarks.measure import Job, Plan, Receiver, latency_burst, latency_row, warm_up
 from benchmarks.publisher import RemotePublisher, publish_paced
-from benchmarks.rosenv import TOPIC
+from benchmarks.rosenv import QOS, TOPIC
 
 #: alternating rounds of flows 1 and 2
 FLOW_ROUNDS = 4
@@ -45,6 +46,8 @@ TRACE_MATCH_TIMEOUT_S = 15.0
 #: discovery and start-up work that passes before an idle window opens
 IDLE_SETTLE_S = 1.0
 THREADED_OUTPUT = f"{TOPIC}_threaded_alarm"
+#: the raw floor measured alternating with flows 1 and 2
+RAW_TOPIC = f"{TOPIC}_raw"
 #: the variable that points Fast DDS at the test suite's discovery profile
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 #: the idle recipe gets longer than its launcher's own grace and SIGTERM wait to shut down
@@ -217,7 +220,17 @@ def callable_flow(receiver: TraceReceiver, pulse: PulsePublisher, bridge_starts:
 
 
 async def flows(plan: Plan) -> dict[str, Any]:
-    """Flows 1 and 2 in alternating rounds, then flow 5, through one launched system."""
+    """Flows 1 and 2 and the raw floor in alternating rounds, then flow 5, through one launched
+    system. The floor's plain rclpy subscriber lives in this process, beside the Monitor: the
+    ratios of flows 1 and 2 compare rounds interleaved with theirs, not a case run minutes apart
+    (the machine drifts between cases)."""
+    with rclpy_node("events") as (raw_node, raw_executor), spinning(raw_executor):
+        raw = Receiver("wall")
+        raw_node.create_subscription(Float64, RAW_TOPIC, raw.on_msg, QOS)
+        return await _flows(plan, raw)
+
+
+async def _flows(plan: Plan, raw: Receiver) -> dict[str, Any]:
     pulse = Pulse()
     launcher, stamper, events = launch_recipe.flows_recipe(pulse)
     flow1_stamps: deque[float] = deque()
@@ -238,9 +251,11 @@ async def flows(plan: Plan) -> dict[str, Any]:
         try:
             await traces.seen()
             publishers += [await asyncio.to_thread(RemotePublisher, FLOW1.name, "wall", flow1_stamps),
-                           await asyncio.to_thread(RemotePublisher, FLOW2.name, "wall")]
+                           await asyncio.to_thread(RemotePublisher, FLOW2.name, "wall"),
+                           await asyncio.to_thread(RemotePublisher, RAW_TOPIC, "wall")]
             phases = {"flow1": Phase(FLOW1.name, receiver=flow1, publisher=publishers[0]),
-                      "flow2": Phase(FLOW2.name, receiver=flow2, publisher=publishers[1])}
+                      "flow2": Phase(FLOW2.name, receiver=flow2, publisher=publishers[1]),
+                      "raw": Phase(RAW_TOPIC, receiver=raw, publisher=publishers[2])}
             result = await asyncio.to_thread(alternating_latency, None, plan.flows(), phases, FLOW_ROUNDS)
             pulse_plan = plan.flows(plan.pulse_triggers, plan.pulse_rate)
             result["flow5"] = await asyncio.to_thread(

@@ -26,7 +26,10 @@ IDLE_FLOORS = {"launch-idle": "launch-idle-bare", "launch-idle-event": "launch-i
 
 
 def _floor(results: Results) -> float | None:
-    """The faster raw executor's p50 (the floor, as in the bridge suite)."""
+    """The raw floor's p50 measured alternating with flows 1 and 2; without it (an older result),
+    the faster raw executor's case."""
+    if (paired := get_path(results, "launch-flows", "raw", "p50_us")) is not None:
+        return paired
     values = [v for case in FLOOR_CASES.values() if (v := get_path(results, case, "latency", "p50_us"))]
     return min(values) if values else None
 
@@ -52,7 +55,8 @@ def launch_bars(results: Results) -> dict[str, Any]:
     idle = get_path(results, "launch-idle-topics-defaults", "cpu_pct_total")
     component_rss, bare_rss = _rss(results)
     return {"floor_p50_us": floor, "bars": check_bars([
-        ("flow 1 p50 (topic condition → Monitor publish_message) / raw cross-process floor p50 (<= 1.5)",
+        ("flow 1 p50 (topic condition → Monitor publish_message) / raw cross-process floor p50, "
+         "alternating rounds (<= 1.5)",
          ratio(flow1, floor), lambda v: v <= 1.5),
         ("flow 2 p50 (topic condition → component-process action) / raw floor p50 (<= 1.5)",
          ratio(flow2, floor), lambda v: v <= 1.5),
@@ -70,7 +74,7 @@ def launch_bars(results: Results) -> dict[str, Any]:
 def _latency_table(results: Results, floor: float | None) -> list[str]:
     flows = results.get("launch-flows", {})
     rows = {f"raw-{kind}": get_path(results, case, "latency") for kind, case in FLOOR_CASES.items()}
-    rows |= {"flow1": flows.get("flow1"), "flow2": flows.get("flow2"),
+    rows |= {"raw-paired": flows.get("raw"), "flow1": flows.get("flow1"), "flow2": flows.get("flow2"),
              "flow5": get_path(results, "launch-flows", "flow5", "true_to_start"),
              "hop": get_path(results, "launch-flows", "flow5", "hop"),
              "flow2-slow": flows.get("flow2_at_pulse_rate"),
@@ -78,6 +82,7 @@ def _latency_table(results: Results, floor: float | None) -> list[str]:
              "threaded-flow2": get_path(results, "launch-threaded-flow2", "latency")}
     labels = {"raw-events": "raw floor: rclpy pub process → rclpy sub process (EventsExecutor)",
               "raw-single": "raw floor, SingleThreadedExecutor",
+              "raw-paired": "raw floor (EventsExecutor) in the Monitor's process, between flows 1 and 2",
               "flow1": "flow 1: topic condition → Monitor publish_message (Monitor trace)",
               "flow2": "flow 2: topic condition → component-process action (component trace)",
               "flow5": "flow 5: callable True → component action start (50 Hz)",
