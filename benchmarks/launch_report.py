@@ -25,15 +25,6 @@ IDLE_FLOORS = {"launch-idle": "launch-idle-bare", "launch-idle-event": "launch-i
                "launch-idle-topics-defaults": "launch-idle-bare-defaults"}
 
 
-def _floor(results: Results) -> float | None:
-    """The raw floor's p50 measured alternating with flows 1 and 2; without it (an older result),
-    the faster raw executor's case."""
-    if (paired := get_path(results, "launch-flows", "raw", "p50_us")) is not None:
-        return paired
-    values = [v for case in FLOOR_CASES.values() if (v := get_path(results, case, "latency", "p50_us"))]
-    return min(values) if values else None
-
-
 def _median(values: list[float] | None) -> float | None:
     return statistics.median(values) if values else None
 
@@ -46,7 +37,7 @@ def _rss(results: Results) -> tuple[float | None, float | None]:
 
 def launch_bars(results: Results) -> dict[str, Any]:
     """The bars of issue 4 (and the figures they compare)."""
-    floor = _floor(results)
+    floor = get_path(results, "launch-flows", "raw", "p50_us")  # measured alternating with flows 1, 2
     flow1 = get_path(results, "launch-flows", "flow1", "p50_us")
     flow2 = get_path(results, "launch-flows", "flow2", "p50_us")
     hop = get_path(results, "launch-flows", "flow5", "hop", "p50_us")
