@@ -10,7 +10,7 @@ import contextlib
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -99,13 +99,22 @@ def spinning(executor: Executor) -> Iterator[None]:
         thread.join(timeout=5.0)
 
 
+@contextlib.contextmanager
+def raw_subscriber(executor_kind: str, topics: Iterable[str],
+                   on_msg: Callable[[Any], None]) -> Iterator[Node]:
+    """The floor's subscriber: a plain rclpy node calling ``on_msg`` in its callback for every
+    message on ``topics``, spinning for the duration of the block."""
+    with rclpy_node(executor_kind) as (node, executor):
+        for topic in topics:
+            node.create_subscription(Float64, topic, on_msg, QOS)
+        with spinning(executor):
+            yield node
+
+
 def run_raw(executor_kind: str, job: Job) -> dict[str, Any]:
     """(a)/(b) the floor: plain rclpy, latency taken in the rclpy callback."""
-    with rclpy_node(executor_kind) as (node, executor):
-        for topic in job.topics:
-            node.create_subscription(Float64, topic, job.receiver.on_msg, QOS)
-        with spinning(executor):
-            return job.run(lambda: node.create_publisher(Float64, TOPIC, QOS))
+    with raw_subscriber(executor_kind, job.topics, job.receiver.on_msg) as node:
+        return job.run(lambda: node.create_publisher(Float64, TOPIC, QOS))
 
 
 def run_threaded(job: Job, output_topic: str | None = None) -> dict[str, Any]:

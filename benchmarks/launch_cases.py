@@ -27,17 +27,16 @@ from collections.abc import Awaitable, Callable
 from typing import Any
 
 from aiosugar_interfaces.msg import ActionTrace
-from std_msgs.msg import Float64
 
 from aiosugar.events import DEFAULT_CHECK_RATE
 from aiosugar.launcher import PROCESS_GRACE_S
 from benchmarks import launch_recipe, procfs
-from benchmarks.cases import rclpy_node, run_raw, run_threaded, spinning
+from benchmarks.cases import raw_subscriber, run_raw, run_threaded
 from benchmarks.engine_cases import EngineCase, Phase, alternating_latency
 from benchmarks.launch_recipe import FLOW1, FLOW2
 from benchmarks.measure import Job, Plan, Receiver, latency_burst, latency_row, warm_up
 from benchmarks.publisher import RemotePublisher, publish_paced
-from benchmarks.rosenv import QOS, TOPIC
+from benchmarks.rosenv import TOPIC
 
 #: alternating rounds of flows 1 and 2
 FLOW_ROUNDS = 4
@@ -224,9 +223,8 @@ async def flows(plan: Plan) -> dict[str, Any]:
     system. The floor's plain rclpy subscriber lives in this process, beside the Monitor: the
     ratios of flows 1 and 2 compare rounds interleaved with theirs, not a case run minutes apart
     (the machine drifts between cases)."""
-    with rclpy_node("events") as (raw_node, raw_executor), spinning(raw_executor):
-        raw = Receiver("wall")
-        raw_node.create_subscription(Float64, RAW_TOPIC, raw.on_msg, QOS)
+    raw = Receiver("wall")
+    with raw_subscriber("events", [RAW_TOPIC], raw.on_msg):
         return await _flows(plan, raw)
 
 
