@@ -46,7 +46,9 @@ class GoalHandle(ABC):
 
     @abstractmethod
     async def result(self) -> Any:
-        """The result message; raises ``GoalFailedError`` if aborted or canceled.
+        """The result message; raises ``GoalFailedError`` if aborted or canceled, and
+        ``GoalLostError`` once the server that accepted the goal has left the ROS graph (its
+        result cannot come). A goal on a live server is waited for without a deadline.
 
         Cancelling the task that awaits this cancels the goal on the server.
         """
@@ -97,7 +99,8 @@ class RosNode(ABC):
 
     @abstractmethod
     async def call(self, client: Any, request: Any, *, timeout: float | None = 5.0) -> Any:
-        """Send ``request`` and await the response; the deadline covers finding the server too."""
+        """Send ``request`` and await the response; the deadline covers finding the server too.
+        ``ServerLostError`` once every server that got the request has left the ROS graph."""
 
     @abstractmethod
     def serve(self, srv_type: Any, name: str, handler: ServiceHandler, qos: QoS | None = None) -> Any:

@@ -23,6 +23,16 @@ class CallTimeoutError(BridgeError, TimeoutError):
     """A request was sent but its response did not arrive before the deadline."""
 
 
+class ServerLostError(BridgeError):
+    """Every server that had the request left the ROS graph before answering: the answer cannot
+    come (its process died, or was replaced by one that never saw the request)."""
+
+
+class GoalLostError(ServerLostError):
+    """The action server that accepted the goal left the ROS graph before the goal ended: its
+    result cannot come (a respawned server does not know the goal)."""
+
+
 class GoalRejectedError(BridgeError):
     """The action server refused the goal."""
 

@@ -13,10 +13,10 @@ from rclpy.action.client import ClientGoalHandle
 
 from ..._mailbox import Mailbox
 from ..abc import GoalHandle as GoalHandleABC
-from ..errors import CallTimeoutError, GoalFailedError, GoalRejectedError
+from ..errors import CallTimeoutError, GoalFailedError, GoalLostError, GoalRejectedError
 from .futures import adopt
 from .inbox import Inbox
-from .services import wait_for_server
+from .services import Servers, answer, wait_for_server
 
 log = logging.getLogger("aiosugar.ros")
 
@@ -25,7 +25,12 @@ _FEEDBACK_BUFFER = 100
 
 class GoalHandle(GoalHandleABC):
     """An accepted goal. Feedback is buffered (newest ``_FEEDBACK_BUFFER``, drops logged) until
-    read; ``feedback()`` is one stream, ended when the goal ends."""
+    read; ``feedback()`` is one stream, ended when the goal ends.
+
+    ``result()`` waits as long as the goal runs on a server that is on the graph; once the
+    server that accepted it has left the graph (see ``services.Servers`` for how soon that is
+    known) it raises ``GoalLostError``.
+    """
 
     def __init__(self, action: str, inbox: Inbox) -> None:
         self.action = action
@@ -33,6 +38,9 @@ class GoalHandle(GoalHandleABC):
         self._inbox = inbox
         self._rcl: ClientGoalHandle | None = None
         self._result: asyncio.Future[Any] | None = None
+        self._rcl_result: Any = None
+        self._servers: Servers | None = None
+        self._lost_error: GoalLostError | None = None
         self._feedback: Mailbox[Any] = Mailbox(
             _FEEDBACK_BUFFER, log, f"goal on '{action}': feedback buffer full (%d), %d oldest dropped")
         self._cancelling: asyncio.Task[None] | None = None
@@ -41,19 +49,28 @@ class GoalHandle(GoalHandleABC):
         """Executor-thread feedback callback."""
         self._inbox.post(self._feedback.push, feedback_msg.feedback)
 
-    def accepted(self, rcl_handle: ClientGoalHandle) -> None:
+    def accepted(self, rcl_handle: ClientGoalHandle, servers: Servers) -> None:
         self._rcl = rcl_handle
+        self._servers = servers
         self.status = GoalStatus.STATUS_ACCEPTED
-        self._result = adopt(rcl_handle.get_result_async(), self._inbox)
+        self._rcl_result = rcl_handle.get_result_async()
+        self._result = adopt(self._rcl_result, self._inbox)
         self._result.add_done_callback(self._end)
 
     def _end(self, _: asyncio.Future[Any]) -> None:
         self._feedback.close()
 
     async def result(self) -> Any:
-        assert self._result is not None
+        assert self._result is not None and self._servers is not None
+        if self._lost_error is not None:
+            raise self._lost_error
         try:
-            response = await asyncio.shield(self._result)
+            response = await answer(self._result, self._servers, None, self._lost, self._lost)
+        except GoalLostError as exc:
+            self._lost_error = exc
+            self._result.cancel()  # ends the feedback stream too
+            self._rcl_result.cancel()  # withdraws the result request from the client
+            raise
         except asyncio.CancelledError:
             if not self._result.done():
                 log.info("task awaiting goal on '%s' was cancelled: cancelling the goal", self.action)
@@ -63,6 +80,12 @@ class GoalHandle(GoalHandleABC):
         if response.status != GoalStatus.STATUS_SUCCEEDED:
             raise GoalFailedError(self.action, response.status, response.result)
         return response.result
+
+    def _lost(self) -> GoalLostError:
+        log.warning("goal on '%s': its action server left the ROS graph before the goal ended",
+                    self.action)
+        return GoalLostError(f"goal on '{self.action}' is lost: the action server that accepted it "
+                             "left the ROS graph before the goal ended (its process ended?)")
 
     async def _cancel_unobserved(self) -> None:
         """Cancel on behalf of a task that stopped awaiting; the outcome can only be logged."""
@@ -91,6 +114,7 @@ async def send_goal(client: ActionClient, goal: Any, inbox: Inbox, timeout: floa
     start = loop.time()
     name = client._action_name
     await wait_for_server(client.server_is_ready, f"action server '{name}'", timeout)
+    servers = Servers(client._node, f"{name}/_action/get_result")
     handle = GoalHandle(name, inbox)
     rcl_future = client.send_goal_async(goal, feedback_callback=handle.on_feedback)
     acceptance = adopt(rcl_future, inbox)
@@ -106,7 +130,7 @@ async def send_goal(client: ActionClient, goal: Any, inbox: Inbox, timeout: floa
         raise
     if not rcl_handle.accepted:
         raise GoalRejectedError(f"action server '{name}' rejected the goal")
-    handle.accepted(rcl_handle)
+    handle.accepted(rcl_handle, servers)
     return handle
 
 

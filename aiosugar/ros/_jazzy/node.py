@@ -65,7 +65,7 @@ class JazzyNode(RosNode):
                                       qos_profile=qos or qos_profile_services_default)
 
     async def call(self, client: Any, request: Any, *, timeout: float | None = 5.0) -> Any:
-        return await services.call(client, request, self._inbox, timeout)
+        return await services.call(self.rcl, client, request, self._inbox, timeout)
 
     def serve(self, srv_type: Any, name: str, handler: ServiceHandler,
               qos: QoS | None = None) -> LoopService:

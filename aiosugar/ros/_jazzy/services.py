@@ -9,10 +9,11 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.client import Client
+from rclpy.node import Node
 from rclpy.service import Service
 
 from ..abc import ServiceHandler
-from ..errors import CallTimeoutError, ServiceUnavailableError
+from ..errors import CallTimeoutError, ServerLostError, ServiceUnavailableError
 from .futures import adopt
 from .inbox import Inbox
 
@@ -22,6 +23,54 @@ log = logging.getLogger("aiosugar.ros")
 # bridge polls: with a backoff from 5 ms to 100 ms, bounded by the caller's deadline.
 _GRAPH_POLL_FIRST_S = 0.005
 _GRAPH_POLL_MAX_S = 0.1
+
+
+#: while an answer is pending, every this many seconds the graph is checked for the servers that
+#: had the request (the graph is polled for the same reason: no graph event in Jazzy's rclpy)
+_LOST_PROBE_S = 0.5
+
+
+class Servers:
+    """The servers of one service (the writers of its reply topic) when a request was sent.
+
+    ``gone()`` is True once every one of them has left the ROS graph: a server process that
+    died leaves it when its discovery lease runs out (5 s with ``FAST_DISCOVERY_PROFILE``, 20 s
+    with Fast DDS defaults), so that bounds how long a lost answer is waited for. A server that
+    appears later (a respawn) never received the request and does not count.
+    """
+
+    def __init__(self, node: Node, service: str) -> None:
+        self._node = node
+        self._topic = f"rr{node.resolve_service_name(service)}Reply"
+        self._gids = self._now()
+
+    def _now(self) -> set[bytes]:
+        return {bytes(info.endpoint_gid)
+                for info in self._node.get_publishers_info_by_topic(self._topic, no_mangle=True)}
+
+    def gone(self) -> bool:
+        now = self._now()
+        if not self._gids:  # the graph did not list the server yet when the request was sent
+            self._gids = now
+            return False
+        return not self._gids & now
+
+
+async def answer(future: asyncio.Future[Any], servers: Servers, timeout: float | None,
+                 lost: Callable[[], Exception], late: Callable[[], Exception]) -> Any:
+    """``future``'s result; ``late()`` raised after ``timeout`` s, ``lost()`` once ``servers``
+    are gone. ``future`` is left pending on either error (the caller withdraws it)."""
+    loop = asyncio.get_running_loop()
+    deadline = None if timeout is None else loop.time() + timeout
+    while True:
+        step = _LOST_PROBE_S if deadline is None else min(_LOST_PROBE_S, max(0.0, deadline - loop.time()))
+        done, _ = await asyncio.wait({future}, timeout=step)
+        if done:
+            return future.result()
+        if deadline is not None and loop.time() >= deadline:
+            raise late()
+        if servers.gone():
+            raise lost()
 
 
 async def wait_for_server(is_ready: Callable[[], bool], what: str, timeout: float | None) -> None:
@@ -37,22 +86,27 @@ async def wait_for_server(is_ready: Callable[[], bool], what: str, timeout: floa
         delay = min(delay * 2, _GRAPH_POLL_MAX_S)
 
 
-async def call(client: Client, request: Any, inbox: Inbox, timeout: float | None) -> Any:
-    """Send ``request`` on ``client`` and await the response within ``timeout`` seconds overall."""
+async def call(node: Node, client: Client, request: Any, inbox: Inbox, timeout: float | None) -> Any:
+    """Send ``request`` on ``client`` and await the response within ``timeout`` seconds overall
+    (``CallTimeoutError``); ``ServerLostError`` when every server that got it left the graph."""
     if not isinstance(request, client.srv_type.Request):
         raise TypeError(f"service '{client.srv_name}' takes a {client.srv_type.Request.__name__}, "
                         f"not {type(request).__name__}")
     loop = asyncio.get_running_loop()
     start = loop.time()
     await wait_for_server(client.service_is_ready, f"service '{client.srv_name}'", timeout)
+    servers = Servers(node, client.srv_name)
     rcl_future = client.call_async(request)
     remaining = None if timeout is None else max(0.0, timeout - (loop.time() - start))
+    response = adopt(rcl_future, inbox)
     try:
-        return await asyncio.wait_for(adopt(rcl_future, inbox), remaining)
-    except TimeoutError:
-        raise CallTimeoutError(
-            f"service '{client.srv_name}' did not answer within {timeout} s") from None
+        return await answer(
+            response, servers, remaining,
+            lambda: ServerLostError(f"the server of service '{client.srv_name}' left the ROS graph "
+                                    "before answering (its process ended?)"),
+            lambda: CallTimeoutError(f"service '{client.srv_name}' did not answer within {timeout} s"))
     finally:
+        response.cancel()
         if not rcl_future.done():
             client.remove_pending_request(rcl_future)
 
