@@ -54,6 +54,8 @@ class BaseComponent:
     - deactivate: all of that stopped and destroyed, then ``custom_on_deactivate()``.
     - ``<name>/execute_method`` (``aiosugar_interfaces/srv/ExecuteMethod``) calls a method decorated
       with ``@component_action`` / ``@component_fallback`` with JSON keyword arguments.
+      A request is refused when its ``kwargs_json`` is longer than ``max_request_bytes`` or nests
+      deeper than ``max_json_depth`` (class attributes: override them in a subclass).
     - ``fallbacks`` (a ``ComponentFallbacks``) run while the component is attached (in any state
       but finalized) and its ``health_status`` reports a failure: see ``aiosugar.fallbacks``;
       ``fallbacks_state`` shows where they are.
@@ -61,6 +63,12 @@ class BaseComponent:
 
     __aiosugar_component__ = True
     _init_args: tuple[tuple[Any, ...], dict[str, Any]]
+    #: longest ``kwargs_json`` an ``execute_method`` request may carry (characters)
+    max_request_bytes: int = execute_method.MAX_REQUEST_BYTES
+    #: deepest nesting of arrays and objects in an ``execute_method`` request's JSON
+    max_json_depth: int = execute_method.MAX_JSON_DEPTH
+    #: longest ``wait_time`` ``restart`` accepts (s): the component is down that long
+    max_restart_wait: float = 60.0
 
     def __new__(cls, *args: Any, **kwargs: Any) -> BaseComponent:
         instance = super().__new__(cls)
@@ -401,9 +409,12 @@ class BaseComponent:
 
     @component_action
     async def restart(self, wait_time: float | None = None) -> bool:
-        """Stop, wait ``wait_time`` seconds, start."""
-        if wait_time is not None and not is_positive_finite(wait_time, zero=True):
-            raise ValueError(f"wait_time must be a non-negative number of seconds, not {wait_time!r}")
+        """Stop, wait ``wait_time`` seconds (at most ``max_restart_wait``), start; ``ValueError``
+        for a wait that is not a number in that range."""
+        if wait_time is not None and (not is_positive_finite(wait_time, zero=True)
+                                      or wait_time > self.max_restart_wait):
+            raise ValueError(f"wait_time must be a number of seconds from 0 to {self.max_restart_wait:g}, "
+                             f"not {execute_method.cut(repr(wait_time))}")
         return await self._transition(self._restart(wait_time))
 
     async def _restart(self, wait_time: float | None) -> bool:
@@ -428,7 +439,8 @@ class BaseComponent:
         unknown = [name for name in params_names if name not in known]
         if unknown:
             raise ValueError(f"component '{self.node_name}' has no configuration field "
-                             f"{', '.join(unknown)} (fields: {', '.join(sorted(known))})")
+                             f"{execute_method.cut(', '.join(map(str, unknown)))} "
+                             f"(fields: {', '.join(sorted(known))})")
         config = attrs.evolve(self.config, **dict(zip(params_names, new_values, strict=True)))
         if keep_alive or self.lifecycle_state != "active":
             self._use_config(config)

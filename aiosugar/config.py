@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any, TypeVar
@@ -71,19 +72,29 @@ class ComponentConfig:
         return attrs.asdict(self)
 
 
+#: the largest config file read (bytes)
+MAX_CONFIG_BYTES = 1 << 20
+
+
 def read_sections(path: str | Path, component_name: str) -> dict[str, Any]:
     """The common section of a config file merged with ``component_name``'s own."""
     path = Path(path)
-    text = path.read_text()
+    shown = str(path) if len(str(path)) <= 200 else f"{str(path)[:200]}..."
     suffix = path.suffix.lower()
+    if suffix not in (".yaml", ".yml", ".json", ".toml"):
+        raise ValueError(f"config file {shown}: expected .yaml, .yml, .json or .toml")
+    # a FIFO would block the reader and a device might never end: regular files of bounded size only
+    info = path.stat()  # FileNotFoundError if there is none
+    if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_CONFIG_BYTES:
+        raise ValueError(f"config file {shown}: expected a regular file of at most "
+                         f"{MAX_CONFIG_BYTES} bytes")
+    text = path.read_text()
     if suffix in (".yaml", ".yml"):
         data = yaml.safe_load(text)
     elif suffix == ".json":
         data = json.loads(text)
-    elif suffix == ".toml":
-        data = tomllib.loads(text)
     else:
-        raise ValueError(f"config file {path}: expected .yaml, .yml, .json or .toml")
+        data = tomllib.loads(text)
     if not isinstance(data, dict):
         raise ValueError(f"config file {path}: expected a mapping of sections, got {type(data).__name__}")
     merged: dict[str, Any] = {}

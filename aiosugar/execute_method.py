@@ -6,6 +6,11 @@ sets ``success`` (``response_json`` is ``true``/``false``; False also says so in
 None gives success and no JSON, anything else its JSON (or success with an error message when it
 is not serialisable); unknown names, bad JSON and exceptions give ``success=False`` and a message.
 
+Bounded input: a request whose ``kwargs_json`` is longer than the component's
+``max_request_bytes`` (default ``MAX_REQUEST_BYTES``, 1 MiB) or whose JSON nests deeper than
+``max_json_depth`` (default ``MAX_JSON_DEPTH``) is refused before it is parsed further, and no
+error message or log line echoes more than ``_ECHO_CHARS`` characters of what the peer sent.
+
 Client: ``request_for(action)`` carries an action's static arguments as JSON keyword arguments
 (positional ones named from the method's signature); ``result_of`` reads the mapping back.
 """
@@ -27,23 +32,75 @@ from .errors import RemoteActionError
 
 log = logging.getLogger("aiosugar.component")
 
+#: default cap on the length of a request's ``kwargs_json`` (characters)
+MAX_REQUEST_BYTES = 1 << 20
+#: default cap on how deep arrays and objects nest in ``kwargs_json``
+MAX_JSON_DEPTH = 64
+#: how much of a peer's input an error message or log line quotes
+_ECHO_CHARS = 200
+_MAX_NAME = 256
+
+
+def cut(text: str, limit: int = _ECHO_CHARS) -> str:
+    """``text``, or its first ``limit`` characters and how long it was."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def _depth_over(value: Any, limit: int) -> bool:
+    """Whether arrays/objects in ``value`` nest deeper than ``limit`` (iterative: any depth)."""
+    stack = [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            children: Any = item.values()
+        elif isinstance(item, list):
+            children = item
+        else:
+            continue
+        if depth > limit:
+            return True
+        stack.extend((child, depth + 1) for child in children if isinstance(child, (dict, list)))
+    return False
+
+
+def parse_kwargs(kwargs_json: str, max_bytes: int = MAX_REQUEST_BYTES,
+                 max_depth: int = MAX_JSON_DEPTH) -> dict[str, Any]:
+    """The keyword arguments in ``kwargs_json``; ``ValueError`` (with a short reason) when it is
+    too long, nests too deep, is not JSON, or is not an object."""
+    if len(kwargs_json) > max_bytes:
+        raise ValueError(f"kwargs_json is {len(kwargs_json)} characters, over the limit of {max_bytes}")
+    if not kwargs_json.strip():
+        return {}
+    try:
+        kwargs = json.loads(kwargs_json)
+    except RecursionError:
+        raise ValueError(f"kwargs_json nests deeper than the limit of {max_depth}") from None
+    except ValueError as exc:
+        raise ValueError(cut(str(exc))) from None
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"expected a JSON object, got {type(kwargs).__name__}")
+    if _depth_over(kwargs, max_depth):
+        raise ValueError(f"kwargs_json nests deeper than the limit of {max_depth}")
+    return kwargs
+
 
 async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
     """Run the requested method of ``component`` and map its result (see the module docstring)."""
     response = ExecuteMethod.Response()
-    if action_info(getattr(type(component), request.name, None)) is None:
+    name = request.name
+    if len(name) > _MAX_NAME or action_info(getattr(type(component), name, None)) is None:
         response.error_msg = (f"component '{component.node_name}' does not have a method with requested "
-                              f"name '{request.name}' decorated with @component_action or "
+                              f"name '{cut(name)}' decorated with @component_action or "
                               "@component_fallback")
         return response
     try:
-        kwargs = json.loads(request.kwargs_json) if request.kwargs_json.strip() else {}
-        if not isinstance(kwargs, dict):
-            raise ValueError(f"expected a JSON object, got {type(kwargs).__name__}")
+        kwargs = parse_kwargs(request.kwargs_json,
+                              getattr(component, "max_request_bytes", MAX_REQUEST_BYTES),
+                              getattr(component, "max_json_depth", MAX_JSON_DEPTH))
     except ValueError as exc:
-        response.error_msg = f"invalid kwargs_json for '{request.name}': {exc}"
+        response.error_msg = f"invalid kwargs_json for '{name}': {exc}"
         return response
-    method = getattr(component, request.name)
+    method = getattr(component, name)
     try:
         if inspect.iscoroutinefunction(method):
             result = await method(**kwargs)
@@ -51,10 +108,11 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
             result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs),
                                                     abandon_on_cancel=True)
     except Exception as exc:
-        log.warning("%s: execute_method '%s' raised %r", component.node_name, request.name, exc)
-        response.error_msg = f"'{request.name}' raised {type(exc).__name__}: {exc}"
+        reason = cut(f"{type(exc).__name__}: {exc}", 2 * _ECHO_CHARS)
+        log.warning("%s: execute_method '%s' raised %s", component.node_name, name, reason)
+        response.error_msg = f"'{name}' raised {reason}"
         return response
-    _fill(response, request.name, result)
+    _fill(response, name, result)
     return response
 
 
