@@ -3,7 +3,8 @@ param get/set``) read and set it.
 
 Every field whose value is a bool, int, float or str is declared on the component's node. A set
 request is validated against the attrs class (an invalid value is refused with the validator's
-message) and applied to ``component.config`` on the loop; changes made through the component
+message; so is a value of another type than the field's, a NaN, and a string longer than
+``MAX_STRING_CHARS``) and applied to ``component.config`` on the loop; changes made through the component
 (``set_param``, ``reconfigure``, a configure that re-reads the config file) are written back.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import threading
 from typing import Any
 
@@ -20,6 +22,27 @@ from rclpy.parameter import Parameter
 
 log = logging.getLogger("aiosugar.component")
 _SIMPLE = (bool, int, float, str)
+#: the longest string a parameter of a configuration field takes
+MAX_STRING_CHARS = 1 << 16
+_ECHO_CHARS = 200
+
+
+def _cut(text: str) -> str:
+    return text if len(text) <= _ECHO_CHARS else f"{text[:_ECHO_CHARS]}... ({len(text)} characters)"
+
+
+def _refusal(name: str, current: Any, value: Any) -> str | None:
+    """Why ``value`` cannot replace ``current`` in field ``name`` by its type alone, or None."""
+    kind = bool if isinstance(current, bool) else type(current)
+    fits = ((isinstance(value, kind) and (kind is bool or not isinstance(value, bool)))
+            or (kind is float and isinstance(value, int) and not isinstance(value, bool)))
+    if not fits:
+        return f"{name} takes a {kind.__name__}, not a {type(value).__name__}"
+    if isinstance(value, float) and math.isnan(value):
+        return f"{name} must be a number, not NaN"
+    if isinstance(value, str) and len(value) > MAX_STRING_CHARS:
+        return f"{name}: a string of {len(value)} characters, over the limit of {MAX_STRING_CHARS}"
+    return None
 
 
 class ConfigParameters:
@@ -48,10 +71,15 @@ class ConfigParameters:
     def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate on whichever thread rclpy calls this; apply on the loop."""
         changes = {p.name: p.value for p in parameters if p.name in self.names}
+        config = self._component.config
+        for name, value in changes.items():
+            reason = _refusal(name, getattr(config, name), value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
         try:
-            attrs.evolve(self._component.config, **changes)
+            attrs.evolve(config, **changes)
         except (TypeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+            return SetParametersResult(successful=False, reason=_cut(str(exc)))
         if threading.get_ident() == self._loop_thread:
             self._apply(changes)
         else:
@@ -63,5 +91,5 @@ class ConfigParameters:
             try:
                 setattr(self._component.config, name, value)
             except (TypeError, ValueError) as exc:  # the config changed since the request was checked
-                log.error("%s: parameter '%s' = %r not applied: %s", self._component.node_name, name,
-                          value, exc)
+                log.error("%s: parameter '%s' = %s not applied: %s", self._component.node_name, name,
+                          _cut(repr(value)), _cut(str(exc)))
