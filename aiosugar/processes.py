@@ -52,10 +52,10 @@ class ComponentProcesses:
         modules of the component classes, which the fork server imports once for every child."""
         forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
         self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
+        self._start_timeout = start_timeout
         self._processes = {name: self._process(name, spec) for name, spec in specs.items()}
         self._policy = policy
         self._liveness_timeout = liveness_timeout
-        self._start_timeout = start_timeout
         self._ready = ready
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
@@ -72,7 +72,8 @@ class ComponentProcesses:
 
     def _process(self, name: str, spec: bytes) -> ComponentProcess:
         launch = None if self._forkserver is None else functools.partial(self._forkserver.spawn, name)
-        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch)
+        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch,
+                                command_timeout=self._start_timeout)
 
     @property
     def respawns(self) -> bool:

@@ -21,6 +21,7 @@ from collections.abc import Awaitable, Callable
 from typing import Any, TextIO
 
 from . import _control, _shm
+from ._numbers import is_positive_finite
 from .errors import ProcessExitedError
 from .forking import ForkedChild
 
@@ -56,10 +57,12 @@ class ComponentProcess:
 
     def __init__(self, name: str, spec: bytes, output: TextIO | None = None,
                  on_exit: Callable[[ComponentProcess], None] | None = None,
-                 launch: Launch | None = None) -> None:
+                 launch: Launch | None = None, command_timeout: float = 60.0) -> None:
         """``launch`` starts the OS process (``exec_process`` by default; a ``ForkServer``'s
-        ``spawn`` forks it from a template)."""
+        ``spawn`` forks it from a template). A lifecycle command not answered within
+        ``command_timeout`` s (plus a restart's ``wait_time``) raises ``TimeoutError``."""
         self.name = name
+        self.command_timeout = command_timeout
         self.spec = spec
         self._launch = launch or exec_process
         self._output = output
@@ -132,6 +135,8 @@ class ComponentProcess:
         return bool(await self._command("restart", wait_time=wait_time))
 
     async def _command(self, op: str, **kwargs: Any) -> Any:
+        """Send ``op`` and await its reply; ``TimeoutError`` naming the component when none comes
+        within the deadline (a late reply is then ignored), ``ProcessExitedError`` if it ends."""
         if self._proc is None or self.returncode is not None or self._closing:
             raise ProcessExitedError(f"component '{self.name}' has no running process ({op} refused)")
         self._next_id += 1
@@ -140,8 +145,14 @@ class ComponentProcess:
         self._pending[command_id] = future
         assert self._proc.stdin is not None
         self._proc.stdin.write(_control.line({"id": command_id, "op": op, "kwargs": kwargs}))
+        wait_time = kwargs.get("wait_time")
+        deadline = self.command_timeout + (wait_time if is_positive_finite(wait_time, zero=True) else 0.0)
         try:
-            return await future
+            async with asyncio.timeout(deadline):
+                return await future
+        except TimeoutError:
+            raise TimeoutError(f"component '{self.name}' (pid {self.pid}, {self._state}) did not answer "
+                               f"the '{op}' command within {deadline:g} s") from None
         finally:
             self._pending.pop(command_id, None)
 
