@@ -17,6 +17,8 @@ from .topics import Topic
 
 Busy = Literal["drop", "queue", "latest", "restart"]
 BUSY_POLICIES: tuple[str, ...] = ("drop", "queue", "latest", "restart")
+#: Pending triggers a ``busy="queue"`` event keeps by default.
+DEFAULT_QUEUE_SIZE = 1000
 #: Polling rate of callable events without ``check_rate`` (the original Monitor's loop rate).
 DEFAULT_CHECK_RATE = 100.0
 
@@ -38,13 +40,16 @@ class Event:
     - ``handle_once``: fire at most once.
     - ``keep_event_delay``: seconds after the actions finish during which the event stays busy.
     - ``busy``: what a trigger does while the event is busy: ``drop`` it (Sugarcoat's behaviour,
-      logged), ``queue`` it (every trigger runs, in order), keep only the ``latest`` pending one, or
-      ``restart`` (cancel the running actions and start on the new trigger).
+      logged), ``queue`` it (triggers run in order; at most ``queue_size`` wait, a trigger that
+      finds the queue full is dropped, counted in ``EventStats.overflowed`` and logged), keep only
+      the ``latest`` pending one, or ``restart`` (cancel the running actions and start on the new
+      trigger).
     """
 
     def __init__(self, trigger: Condition | Topic | SilentFor | Callable[[], Any], *, on_change: bool = False,
                  handle_once: bool = False, keep_event_delay: float = 0.0, check_rate: float | None = None,
-                 name: str | None = None, busy: Busy = "drop", id: str | None = None) -> None:
+                 name: str | None = None, busy: Busy = "drop", id: str | None = None,
+                 queue_size: int = DEFAULT_QUEUE_SIZE) -> None:
         self.id = id or uuid.uuid4().hex
         self.name = name or f"event_{self.id[:8]}"
         self.condition: Condition | None = None
@@ -66,6 +71,8 @@ class Event:
                             f"(or a deadline, topic.silent_for(seconds)), not {trigger!r}")
         if busy not in BUSY_POLICIES:
             raise ValueError(f"event '{self.name}': busy must be one of {BUSY_POLICIES}, not {busy!r}")
+        if isinstance(queue_size, bool) or not isinstance(queue_size, int) or queue_size < 1:
+            raise ValueError(f"event '{self.name}': queue_size must be a positive int, not {queue_size!r}")
         if not is_positive_finite(keep_event_delay, zero=True):
             raise ValueError(f"event '{self.name}': keep_event_delay must be >= 0 seconds, "
                              f"not {keep_event_delay!r}")
@@ -80,6 +87,7 @@ class Event:
         self.keep_event_delay = float(keep_event_delay)
         self.check_rate = float(check_rate or DEFAULT_CHECK_RATE) if self.callable else None
         self.busy: Busy = busy
+        self.queue_size = queue_size
 
     @property
     def kind(self) -> Literal["condition", "on_any", "deadline", "callable"]:
@@ -112,7 +120,8 @@ class Event:
         assert trigger is not None
         return {"id": self.id, "name": self.name, "kind": self.kind,
                 "condition": trigger.to_dict(), "on_change": self.on_change,
-                "handle_once": self.handle_once, "keep_event_delay": self.keep_event_delay, "busy": self.busy}
+                "handle_once": self.handle_once, "keep_event_delay": self.keep_event_delay, "busy": self.busy,
+                "queue_size": self.queue_size}
 
     def to_json(self) -> str:
         return dump_versioned("event", self.to_dict())
@@ -132,7 +141,7 @@ class Event:
             trigger = trigger.topic
         return Event(trigger, on_change=data["on_change"], handle_once=data["handle_once"],
                      keep_event_delay=data["keep_event_delay"], name=data["name"], busy=data["busy"],
-                     id=data["id"])
+                     id=data["id"], queue_size=data.get("queue_size", DEFAULT_QUEUE_SIZE))
 
 
 def component_owner(fn: Any) -> Any | None:

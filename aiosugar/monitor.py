@@ -29,7 +29,8 @@ def bridge_event(route: BridgeRoute) -> Event:
     """The component's side of a bridge: every message on the bridge topic fires the actions."""
     event = route.event
     return Event(Topic(route.topic, UInt64, qos_profile=BRIDGE_QOS), busy=event.busy,
-                 keep_event_delay=event.keep_event_delay, name=f"{event.name}@{route.component}")
+                 queue_size=event.queue_size, keep_event_delay=event.keep_event_delay,
+                 name=f"{event.name}@{route.component}")
 
 
 class Monitor:

@@ -74,6 +74,8 @@ class EventStats:
     runs: int = 0
     #: triggers discarded because the event was busy (``busy="drop"``)
     dropped: int = 0
+    #: triggers discarded because the queue of pending ones was full (``busy="queue"``, ``queue_size``)
+    overflowed: int = 0
     #: pending triggers replaced by a newer one (``busy="latest"``, or ``"restart"`` before a run)
     coalesced: int = 0
     #: runs cut short by a newer trigger (``busy="restart"``)

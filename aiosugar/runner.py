@@ -111,6 +111,13 @@ class EventRunner:
                          "%s: event '%s' is busy: trigger dropped (%d dropped so far; busy='drop')",
                          self._owner, self.event.name, self._stats.dropped)
         elif policy == "queue":
+            if len(self._pending) >= self.event.queue_size:
+                self._stats.overflowed += 1
+                _limited.log(logging.WARNING, f"overflow:{self._owner}:{self.event.id}",
+                             "%s: event '%s' has %d queued triggers (its queue_size): trigger dropped "
+                             "(%d dropped so far; busy='queue')", self._owner, self.event.name,
+                             len(self._pending), self._stats.overflowed)
+                return
             self._pending.append(trigger)
             if len(self._pending) % _QUEUE_WARNING == 0:
                 log.warning("%s: event '%s' has %d queued triggers", self._owner, self.event.name,

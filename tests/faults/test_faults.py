@@ -147,7 +147,7 @@ async def test_bad_execute_method_requests_are_refused_and_it_keeps_serving(ros,
 @pytest.mark.timeout(300)
 async def test_a_burst_of_100k_messages_loses_no_queued_trigger_and_bounds_memory(peer, record) -> None:
     victim = Victim()
-    burst = Event(BURST, busy="queue", name="burst")
+    burst = Event(BURST, busy="queue", queue_size=BURST_SIZE, name="burst")  # the whole burst may wait
     launcher = Launcher()
     launcher.add_pkg([victim], multiprocessing=True, events_actions={burst: Action(victim.on_burst)})
     async with launcher:
