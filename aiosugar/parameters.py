@@ -37,7 +37,7 @@ def _refusal(name: str, current: Any, value: Any) -> str | None:
     fits = ((isinstance(value, kind) and (kind is bool or not isinstance(value, bool)))
             or (kind is float and isinstance(value, int) and not isinstance(value, bool)))
     if not fits:
-        return f"{name} takes a {kind.__name__}, not a {type(value).__name__}"
+        return f"{name} takes a {kind.__name__}, not a value of type {type(value).__name__}"
     if isinstance(value, float) and math.isnan(value):
         return f"{name} must be a number, not NaN"
     if isinstance(value, str) and len(value) > MAX_STRING_CHARS:
