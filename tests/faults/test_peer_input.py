@@ -45,7 +45,8 @@ PARAM_REFUSALS = {
     "bool_for_float": "loop_rate takes a float, not a value of type bool",
     "huge_string": "over the limit of 65536",
 }
-LINE = re.compile(r"(?P<case>\S+) success=(?P<success>\w+) len=(?P<len>\d+) took=(?P<took>[\d.]+) text=(?P<text>.*)")
+LINE = re.compile(r"(?P<case>\S+) success=(?P<success>\w+) len=(?P<len>\d+) took=(?P<took>[\d.]+) "
+                  r"text=(?P<text>.*)")
 
 
 def reset_peak_rss(pid: int) -> int:
@@ -91,7 +92,8 @@ async def test_execute_method_refuses_oversized_deep_and_out_of_range_requests_i
         pid = launcher._processes["victim"].pid if multiprocessing else os.getpid()
         rss_before = reset_peak_rss(pid)
         started = time.monotonic()
-        found = await hostile(peer, "victim", tmp_path, [f"exec:{case}" for case in (*EXECUTE_REFUSALS, "valid")])
+        cases = [f"exec:{case}" for case in (*EXECUTE_REFUSALS, "valid")]
+        found = await hostile(peer, "victim", tmp_path, cases)
         seconds = time.monotonic() - started
         peak_growth_mib = (vm_kib(pid, "VmHWM") - rss_before) / 1024
         for case, reason in EXECUTE_REFUSALS.items():
@@ -117,8 +119,9 @@ async def test_set_parameters_refuses_wrong_types_nan_inf_and_huge_strings(
     launcher.add_pkg([victim], multiprocessing=multiprocessing)
     async with launcher:
         started = time.monotonic()
-        found = await hostile(peer, "victim", tmp_path, [*(f"param:{case}" for case in PARAM_REFUSALS),
-                                                         "get:loop_rate", "param:int_for_float", "get:loop_rate"])
+        cases = [*(f"param:{case}" for case in PARAM_REFUSALS), "get:loop_rate", "param:int_for_float",
+                 "get:loop_rate"]
+        found = await hostile(peer, "victim", tmp_path, cases)
         seconds = time.monotonic() - started
         for case, reason in PARAM_REFUSALS.items():
             result = found[f"param:{case}"]

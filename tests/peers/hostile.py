@@ -53,7 +53,8 @@ PARAM_CASES = {
     "nan": ("loop_rate", _value(ParameterType.PARAMETER_DOUBLE, double_value=float("nan"))),
     "inf": ("loop_rate", _value(ParameterType.PARAMETER_DOUBLE, double_value=float("inf"))),
     "string_for_float": ("loop_rate", _value(ParameterType.PARAMETER_STRING, string_value="fast")),
-    "array_for_float": ("loop_rate", _value(ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[1.0] * 1000)),
+    "array_for_float": ("loop_rate", _value(ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                            double_array_value=[1.0] * 1000)),
     "bool_for_float": ("loop_rate", _value(ParameterType.PARAMETER_BOOL, bool_value=True)),
     "huge_string": ("run_type", _value(ParameterType.PARAMETER_STRING, string_value="x" * 2_000_000)),
     "int_for_float": ("loop_rate", _value(ParameterType.PARAMETER_INTEGER, integer_value=5)),
@@ -104,9 +105,9 @@ def main() -> None:
             else:
                 response = call(node, getter, GetParameters.Request(names=[label]))
                 value = None if response is None else response.values[0]
-                text = "" if value is None else str(value.double_value if value.type == ParameterType.PARAMETER_DOUBLE
-                                                    else value.integer_value if value.type == ParameterType.PARAMETER_INTEGER
-                                                    else value.string_value)
+                text = "" if value is None else str({
+                    ParameterType.PARAMETER_DOUBLE: value.double_value,
+                    ParameterType.PARAMETER_INTEGER: value.integer_value}.get(value.type, value.string_value))
                 report(case, started, response, response is not None, text)
         print("done", flush=True)
         rclpy.spin(node)
