@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from aiosugar import Action, Launcher
+from aiosugar import Action, Event, Launcher, Topic
 
+from ..waiting import until
 from .components import Victim
 
 MIB = 1024 * 1024
@@ -132,4 +133,40 @@ async def test_set_parameters_refuses_wrong_types_nan_inf_and_huge_strings(
         assert gets and gets[-1]["text"] in ("5", "5.0")
         host = launcher._processes["victim"] if multiprocessing else victim
         assert host.lifecycle_state == "active"
+    record(True, seconds)
+
+
+QUEUE_BURST = 20_000
+#: reliable and deep enough that every message of the burst reaches the engine
+QUEUED = Topic("qburst", "Float64", qos_profile=QUEUE_BURST)
+
+
+@pytest.mark.parametrize("multiprocessing", [False, True], ids=["in-process", "multiprocess"])
+async def test_a_burst_beyond_queue_size_is_counted_and_logged_as_overflow_in_bounded_memory(
+        peer, record, capfd, caplog, multiprocessing: bool) -> None:
+    victim = Victim()
+    burst = Event(QUEUED, busy="queue", queue_size=50, name="qburst")
+    launcher = Launcher()
+    launcher.add_pkg([victim], multiprocessing=multiprocessing,
+                     events_actions={burst: Action(victim.on_burst)})
+    async with launcher:
+        pid = launcher._processes["victim"].pid if multiprocessing else os.getpid()
+        rss_before = reset_peak_rss(pid)
+        started = time.monotonic()
+        talker = peer("talker.py", "/qburst", str(QUEUE_BURST), str(QUEUE_BURST))
+        await asyncio.to_thread(talker.wait_for_line, "sent", 60)
+        if multiprocessing:
+            seconds = await until(lambda: "queued triggers (its queue_size): trigger dropped"
+                                  in capfd.readouterr().err, 60, "the overflow warning")
+        else:
+            stats = victim.engine.stats(burst)
+            await until(lambda: stats.runs + stats.overflowed == QUEUE_BURST, 60, "every trigger counted")
+            seconds = time.monotonic() - started
+            assert stats.overflowed > 0 and victim.count == stats.runs and stats.dropped == 0
+            assert "queued triggers (its queue_size): trigger dropped" in caplog.text
+        peak_growth_mib = (vm_kib(pid, "VmHWM") - rss_before) / 1024
+        assert await launcher.execute(Action(victim.on_value, args=(1.0,))) == 1.0  # still serving
+        talker.stop()
+    print(f"queue bound: {QUEUE_BURST} triggers, peak RSS growth {peak_growth_mib:.0f} MiB")
+    assert peak_growth_mib < 100
     record(True, seconds)
