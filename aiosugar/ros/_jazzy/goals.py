@@ -130,6 +130,7 @@ async def send_goal(client: ActionClient, goal: Any, inbox: Inbox, timeout: floa
         raise
     if not rcl_handle.accepted:
         raise GoalRejectedError(f"action server '{name}' rejected the goal")
+    servers.note()
     handle.accepted(rcl_handle, servers)
     return handle
 

@@ -28,32 +28,40 @@ _GRAPH_POLL_MAX_S = 0.1
 #: while an answer is pending, every this many seconds the graph is checked for the servers that
 #: had the request (the graph is polled for the same reason: no graph event in Jazzy's rclpy)
 _LOST_PROBE_S = 0.5
+#: an answer pending this long has its servers noted (a quick answer costs no graph query)
+_NOTE_SERVERS_S = 0.05
 
 
 class Servers:
-    """The servers of one service (the writers of its reply topic) when a request was sent.
+    """The servers of one service (the writers of its reply topic) that had a request.
 
-    ``gone()`` is True once every one of them has left the ROS graph: a server process that
-    died leaves it when its discovery lease runs out (5 s with ``FAST_DISCOVERY_PROFILE``, 20 s
-    with Fast DDS defaults), so that bounds how long a lost answer is waited for. A server that
-    appears later (a respawn) never received the request and does not count.
+    ``note()`` records those on the graph (the caller does it once the request is sent: a server
+    that left stays listed until its discovery lease runs out, so a note taken a moment later
+    still holds every server that got the request). ``gone()`` is True once every noted server
+    has left the ROS graph: a server process that died leaves it when its lease runs out (5 s
+    with ``FAST_DISCOVERY_PROFILE``, 20 s with Fast DDS defaults), which bounds how long a lost
+    answer is waited for. A server that appears later (a respawn) never received the request
+    and does not count.
     """
 
     def __init__(self, node: Node, service: str) -> None:
         self._node = node
         self._topic = f"rr{node.resolve_service_name(service)}Reply"
-        self._gids = self._now()
+        self._gids: set[bytes] | None = None
 
     def _now(self) -> set[bytes]:
         return {bytes(info.endpoint_gid)
                 for info in self._node.get_publishers_info_by_topic(self._topic, no_mangle=True)}
 
+    def note(self) -> None:
+        if not self._gids:
+            self._gids = self._now()
+
     def gone(self) -> bool:
-        now = self._now()
-        if not self._gids:  # the graph did not list the server yet when the request was sent
-            self._gids = now
+        if not self._gids:  # none noted yet, or the graph did not list the server yet
+            self.note()
             return False
-        return not self._gids & now
+        return not self._gids & self._now()
 
 
 async def answer(future: asyncio.Future[Any], servers: Servers, timeout: float | None,
@@ -62,8 +70,10 @@ async def answer(future: asyncio.Future[Any], servers: Servers, timeout: float |
     are gone. ``future`` is left pending on either error (the caller withdraws it)."""
     loop = asyncio.get_running_loop()
     deadline = None if timeout is None else loop.time() + timeout
+    step = _NOTE_SERVERS_S
     while True:
-        step = _LOST_PROBE_S if deadline is None else min(_LOST_PROBE_S, max(0.0, deadline - loop.time()))
+        if deadline is not None:
+            step = min(step, max(0.0, deadline - loop.time()))
         done, _ = await asyncio.wait({future}, timeout=step)
         if done:
             return future.result()
@@ -71,6 +81,7 @@ async def answer(future: asyncio.Future[Any], servers: Servers, timeout: float |
             raise late()
         if servers.gone():
             raise lost()
+        step = _LOST_PROBE_S
 
 
 async def wait_for_server(is_ready: Callable[[], bool], what: str, timeout: float | None) -> None:
