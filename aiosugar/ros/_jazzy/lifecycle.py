@@ -94,8 +94,11 @@ class JazzyLifecycleNode(JazzyNode):
             machine = self.rcl._state_machine
             transition_id = self._valid_transition(transition)
             if transition_id is None:
-                log.warning("%s: transition %r is not available in state '%s'; ignored",
-                            self.fully_qualified_name, transition, self.state.label)
+                shown = repr(transition)  # a peer's label: quoted in part only
+                log.warning("%s: transition %s is not available in state '%s'; ignored",
+                            self.fully_qualified_name,
+                            shown if len(shown) <= 200 else f"{shown[:200]}... ({len(shown)} characters)",
+                            self.state.label)
                 return False
             initial = self.state
             machine.trigger_transition_by_id(transition_id, True)
