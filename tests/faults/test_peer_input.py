@@ -93,7 +93,7 @@ async def test_execute_method_refuses_oversized_deep_and_out_of_range_requests_i
         pid = launcher._processes["victim"].pid if multiprocessing else os.getpid()
         rss_before = reset_peak_rss(pid)
         started = time.monotonic()
-        cases = [f"exec:{case}" for case in (*EXECUTE_REFUSALS, "valid")]
+        cases = [f"exec:{case}" for case in (*EXECUTE_REFUSALS, "valid")] + ["lifecycle:huge_label"]
         found = await hostile(peer, "victim", tmp_path, cases)
         seconds = time.monotonic() - started
         peak_growth_mib = (vm_kib(pid, "VmHWM") - rss_before) / 1024
@@ -102,6 +102,7 @@ async def test_execute_method_refuses_oversized_deep_and_out_of_range_requests_i
             assert result["success"] == "False" and reason in result["text"], (case, result)
             assert int(result["len"]) < MAX_TEXT, (case, result["len"])
         assert found["exec:valid"]["success"] == "True" and found["exec:valid"]["text"] == "2.0"
+        assert found["lifecycle:huge_label"]["success"] == "False"
         # still serving (an async action: a sync one would leave a worker thread at exit)
         assert await launcher.execute(Action(victim.on_value, args=(3.0,))) == 3.0
         host = launcher._processes["victim"] if multiprocessing else victim

@@ -1,7 +1,8 @@
 """Plain-rclpy peer: sends hostile requests to component NAME, one per CASE argument.
 
 ``execute_method`` cases (``exec:<case>``) and ``SetParameters`` cases (``param:<case>``, on the
-component's ``loop_rate`` / ``run_type``); ``get:<parameter>`` reads one back. Prints one line
+component's ``loop_rate`` / ``run_type``); ``get:<parameter>`` reads one back;
+``lifecycle:huge_label`` asks for a transition whose label is 2 MB. Prints one line
 per case: ``<case> success=<bool> len=<length of the error text> took=<s> text=<its first 300
 characters>``, then ``done``. A request not answered within 30 s prints ``<case> unanswered``.
 """
@@ -12,6 +13,8 @@ import time
 
 import rclpy
 from aiosugar_interfaces.srv import ExecuteMethod
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from lifetime import until_interrupted
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
@@ -84,6 +87,7 @@ def main() -> None:
     execute = node.create_client(ExecuteMethod, f"/{name}/execute_method")
     setter = node.create_client(SetParameters, f"/{name}/set_parameters")
     getter = node.create_client(GetParameters, f"/{name}/get_parameters")
+    change = node.create_client(ChangeState, f"/{name}/change_state")
     requests = execute_cases(fifo)
     print("ready", flush=True)
     with until_interrupted(node):
@@ -102,6 +106,10 @@ def main() -> None:
                 result = None if response is None else response.results[0]
                 report(case, started, response, result is not None and result.successful,
                        "" if result is None else result.reason)
+            elif kind == "lifecycle":
+                huge = ChangeState.Request(transition=Transition(label="x" * 2_000_000))
+                response = call(node, change, huge)
+                report(case, started, response, response is not None and response.success, "")
             else:
                 response = call(node, getter, GetParameters.Request(names=[label]))
                 value = None if response is None else response.values[0]
