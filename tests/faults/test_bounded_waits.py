@@ -139,3 +139,30 @@ async def test_a_lifecycle_command_to_a_frozen_process_raises_timeout_naming_it(
     deadline = 4.0 + (1.0 if op == "restart" else 0.0)
     assert deadline <= seconds < deadline + 2.0
     record(True, seconds)
+
+
+@pytest.mark.slow
+async def test_a_bridge_goal_and_call_to_a_killed_plain_rclpy_server_end_with_lost_errors(
+        peer, ros, record) -> None:
+    servers = peer("servers.py")
+    node = ros.create_node("bounded_waits")
+    client = node.action_client(Fibonacci, "/peer/fibonacci")
+    handle = await node.send_goal(client, Fibonacci.Goal(order=100_000), timeout=10)  # 50 ms a step
+    slow_client = node.client(Trigger, "/peer/slow")
+    slow = asyncio.ensure_future(node.call(slow_client, Trigger.Request(), timeout=None))
+    feedback = handle.feedback()
+    await asyncio.wait_for(anext(feedback), 10)  # executing
+    os.kill(servers.proc.pid, signal.SIGKILL)
+    killed = time.monotonic()
+    with pytest.raises(GoalLostError, match="/peer/fibonacci"):
+        await handle.result()
+    lost_after = time.monotonic() - killed
+    with pytest.raises(ServerLostError, match="/peer/slow"):
+        await slow
+    with pytest.raises(GoalLostError):  # asked again: the same answer, at once
+        await asyncio.wait_for(handle.result(), 1)
+    async with asyncio.timeout(1):  # the feedback stream ends with the goal
+        async for _ in feedback:
+            pass
+    assert lost_after < LOST_BOUND_S
+    record(True, lost_after)
