@@ -88,7 +88,8 @@ def publish_message(topic: Topic, msg: Any, publish_rate: float | None = None,
 
 def send_srv_request(srv_name: str, srv_type: Any, srv_request_msg: Any = None,
                      timeout: float | None = 5.0) -> SystemAction:
-    """Call service ``srv_name`` (finding the server counts in ``timeout``); returns the response."""
+    """Call service ``srv_name`` (finding the server counts in ``timeout``); returns the response.
+    ``ServerLostError`` when the server that got the request leaves the ROS graph first."""
     cls = resolve_type(srv_type, "srv")
     request = _message_or_default(cls.Request, srv_request_msg, f"send_srv_request: '{srv_name}'")
 
@@ -101,8 +102,10 @@ def send_srv_request(srv_name: str, srv_type: Any, srv_request_msg: Any = None,
 
 def send_action_goal(server_name: str, server_type: Any, request_msg: Any = None,
                      timeout: float | None = 5.0) -> SystemAction:
-    """Send a goal to ``server_name`` and await its result (``timeout`` bounds the acceptance;
-    bound the whole run with the event's ``Action`` timeout or cancellation, which cancels the goal)."""
+    """Send a goal to ``server_name`` and await its result. ``timeout`` bounds finding the server
+    and the acceptance; the result is awaited while the server that accepted the goal is on the
+    ROS graph, and ``GoalLostError`` ends the run once it has left (its process died). Bound the
+    whole run with the ``Action`` timeout or cancellation, which cancels the goal."""
     cls = resolve_type(server_type, "action")
     goal = _message_or_default(cls.Goal, request_msg, f"send_action_goal: '{server_name}'")
 
