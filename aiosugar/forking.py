@@ -28,7 +28,7 @@ log = logging.getLogger("aiosugar.launcher")
 
 #: the exit code of a child whose template died before reporting it
 UNKNOWN_EXIT = 255
-#: how long the template may take to import what it preloads
+#: how long the template may take to import what it preloads, and to answer a spawn request
 START_TIMEOUT_S = 60.0
 
 
@@ -120,7 +120,13 @@ class ForkServer:
                 await self._send(json.dumps(message).encode(), child_ends)
             except OSError as exc:  # it died under us
                 raise RuntimeError(f"the fork server could not be reached: {exc}") from exc
-            pid = await asyncio.shield(answer)
+            try:
+                async with asyncio.timeout(START_TIMEOUT_S):
+                    pid = await asyncio.shield(answer)
+            except TimeoutError:
+                # a child forked later finds its stdin closed (below) and shuts down
+                raise TimeoutError(f"the fork server did not fork component '{name}' within "
+                                   f"{START_TIMEOUT_S:g} s") from None
         except BaseException:
             for fd in (stdin_write, output_read, control_read):
                 os.close(fd)
