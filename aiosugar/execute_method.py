@@ -159,9 +159,14 @@ def method_request(method: str, kwargs: dict[str, Any], what: str) -> ExecuteMet
 
 
 def result_of(response: ExecuteMethod.Response, component: str, name: str) -> Any:
-    """The method's result; ``RemoteActionError`` when it failed or was refused."""
+    """The method's result; ``RemoteActionError`` when it failed or was refused, or when its
+    answer is not JSON (or nests beyond what the parser takes)."""
     if response.response_json:
-        return json.loads(response.response_json)
+        try:
+            return json.loads(response.response_json)
+        except (ValueError, RecursionError) as exc:
+            raise RemoteActionError("ExecuteMethodError", f"component '{component}': unreadable answer to "
+                                    f"'{name}': {cut(f'{type(exc).__name__}: {exc}')}") from None
     if not response.success:
         raise RemoteActionError("ExecuteMethodError", f"component '{component}': {response.error_msg}")
     if response.error_msg:  # it ran, but its result could not come back

@@ -118,3 +118,15 @@ async def test_a_full_queue_drops_counts_and_logs_the_overflow(caplog) -> None:
         await until(lambda: stats.runs == 4)
     assert seen == [0.0, 1.0, 2.0, 3.0]
     assert "has 3 queued triggers (its queue_size): trigger dropped" in caplog.text
+
+
+@pytest.mark.parametrize("response_json", ["[" * 100_000 + "]" * 100_000, "{" + "x" * 100_000])
+def test_an_unreadable_execute_method_answer_is_a_remote_action_error(response_json: str) -> None:
+    from aiosugar_interfaces.srv import ExecuteMethod
+
+    from aiosugar import RemoteActionError
+    from aiosugar.execute_method import result_of
+
+    with pytest.raises(RemoteActionError, match="unreadable answer") as error:
+        result_of(ExecuteMethod.Response(success=True, response_json=response_json), "c", "m")
+    assert len(str(error.value)) < 500
