@@ -122,10 +122,12 @@ async def test_restart_with_an_absurd_wait_from_a_peer_is_refused_and_lifecycle_
 @pytest.mark.parametrize("op", ["stop", "restart"])
 async def test_a_lifecycle_command_to_a_frozen_process_raises_timeout_naming_it(record, op: str) -> None:
     victim = Victim()
-    launcher = Launcher(activation_timeout=4.0)  # the command deadline; liveness stays off
+    launcher = Launcher()  # liveness stays off
     launcher.add_pkg([victim], multiprocessing=True)
     async with launcher:
-        pid = launcher._processes["victim"].pid
+        process = launcher._processes["victim"]
+        process.command_timeout = 4.0  # activation_timeout by default (60 s)
+        pid = process.pid
         os.kill(pid, signal.SIGSTOP)
         try:
             started = time.monotonic()
