@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from .config import ComponentConfig
     from .decorators import component_action, component_fallback
     from .engine import EventEngine
-    from .errors import EngineStoppedError, ProcessExitedError, RemoteActionError
+    from .errors import BringupError, EngineStoppedError, ProcessExitedError, RemoteActionError
     from .events import Event
     from .fallbacks import ComponentFallbacks, Fallback
     from .launcher import Launcher
@@ -32,6 +32,7 @@ _EXPORTS = {
     "Action": ".action",
     "ActionOutcome": ".outcomes",
     "BaseComponent": ".component",
+    "BringupError": ".errors",
     "Bridge": ".ros",
     "ComponentConfig": ".config",
     "ComponentFallbacks": ".fallbacks",
@@ -62,6 +63,7 @@ __all__ = [
     "ActionOutcome",
     "BaseComponent",
     "Bridge",
+    "BringupError",
     "ComponentConfig",
     "ComponentFallbacks",
     "Condition",

@@ -2,8 +2,10 @@
 
 Launcher → child (the child's stdin, after the spec): ``{"id": n, "op": "start" | "stop" |
 "restart", "kwargs": {...}}``; end of stdin means "shut down and exit". Child → launcher (the
-control pipe): ``{"state": label}`` after attaching and after every lifecycle transition, and
-``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per command.
+control pipe): ``{"state": label}`` after attaching and after every lifecycle transition,
+``{"config": state}`` after every accepted configuration change (``spec.config_state``: what a
+respawn restores), and ``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per
+command.
 """
 
 from __future__ import annotations

@@ -4,6 +4,9 @@ A component is declared in a recipe and gets its ROS node only when it is attach
 (``await component.attach(bridge)``), so the same declaration can run in this process or, later,
 in a child process. Its lifecycle runs on the loop: the hooks below are the lifecycle node's
 transition callbacks, and subclasses extend them through ``custom_on_*`` (``def`` or ``async def``).
+User code that is ``async def`` is awaited on the loop; user code that is ``def`` (the
+``custom_on_*`` hooks, the ``timed`` step, ``_execute_once``) runs in a worker thread, so a slow
+sync hook (loading a model) never stops the loop, the health heartbeat included.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import functools
 import inspect
 import logging
 import re
-from collections.abc import AsyncIterator, Iterable
+from collections.abc import AsyncIterator, Callable, Iterable
 from typing import Any
 
 import anyio
@@ -121,6 +124,11 @@ class BaseComponent:
         self._health: StatusPublisher | None = None
         self._transitions: set[asyncio.Task[bool]] = set()
         self._lifecycle_lock = asyncio.Lock()
+        #: called (on the loop, no arguments) after every accepted configuration change: see
+        #: ``_use_config``; a component process reports its config to the launcher this way
+        self.config_listeners: list[Callable[[], None]] = []
+        #: why the last configure or activate failed, in one line (None when it did not)
+        self.transition_error: str | None = None
 
     # -- declaration and attachment ----------------------------------------------------------
 
@@ -209,22 +217,36 @@ class BaseComponent:
     # -- lifecycle hooks (called by the lifecycle node, on the loop) -------------------------
 
     async def on_configure(self, _previous: Any) -> bool | None:
+        self.transition_error = None
+        try:
+            result = await self._configure()
+        except Exception as exc:
+            self.transition_error = f"configure raised {_one_line(exc)}"
+            raise
+        if result is False:
+            self.transition_error = "custom_on_configure returned False"
+        return result
+
+    async def _configure(self) -> bool | None:
         if self.config_file is not None:  # re-read on every configure, as Sugarcoat does
-            self.config = self.config.updated_from_file(self.config_file, self.node_name)
-            if self._parameters is not None:
-                self._parameters.sync()
-        result = await _maybe_await(self.custom_on_configure())
+            self._use_config(await anyio.to_thread.run_sync(self.config.updated_from_file,
+                                                            self.config_file, self.node_name))
+        result = await self._user("custom_on_configure")
         self.health_status.set_healthy()
         return result
 
     async def on_activate(self, previous: Any) -> bool | None:
         """Bring everything up; a failure (raised or returned) takes it all down again."""
+        self.transition_error = None
         try:
             result = await self._activate()
-        except BaseException:
+        except BaseException as exc:
+            if isinstance(exc, Exception):
+                self.transition_error = f"activate raised {_one_line(exc)}"
             await self._stop_running()
             raise
         if result is False:
+            self.transition_error = "custom_on_activate returned False"
             await self._stop_running()
         return result
 
@@ -246,6 +268,13 @@ class BaseComponent:
             for event, actions in [*self._events, *self._routed]:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()
+        self._start_run_type()
+        self.health_status.set_healthy()
+        return await self._user("custom_on_activate")
+
+    def _start_run_type(self) -> None:
+        """The machinery of ``config.run_type``: the step timer, the main service or action."""
+        node = self.node
         if self.config.run_type == "timed" and self._has_steps():
             self._timer = node.timer(1.0 / self.config.loop_rate, self._step)
         elif self.config.run_type == "server":
@@ -258,21 +287,8 @@ class BaseComponent:
                                 "main_action_type")
             self._main_action = node.action_server(self.main_action_type, self.main_action_name,
                                                    self.main_action_callback)
-        self.health_status.set_healthy()
-        return await _maybe_await(self.custom_on_activate())
 
-    async def on_deactivate(self, _previous: Any) -> bool | None:
-        await self._stop_running()
-        return await _maybe_await(self.custom_on_deactivate())
-
-    async def on_cleanup(self, _previous: Any) -> bool | None:
-        return await _maybe_await(self.custom_on_cleanup())
-
-    async def on_shutdown(self, _previous: Any) -> bool | None:
-        await self._stop_running()
-        return await _maybe_await(self.custom_on_shutdown())
-
-    async def _stop_running(self) -> None:
+    async def _stop_run_type(self) -> None:
         if self._timer is not None:
             self._timer.stop()  # a step in progress finishes (it may be the one stopping us)
             self._timer = None
@@ -282,6 +298,32 @@ class BaseComponent:
         if self._main_action is not None:
             action_server, self._main_action = self._main_action, None
             await action_server.close()
+
+    async def on_deactivate(self, _previous: Any) -> bool | None:
+        await self._stop_running()
+        return await self._user("custom_on_deactivate")
+
+    async def on_cleanup(self, _previous: Any) -> bool | None:
+        return await self._user("custom_on_cleanup")
+
+    async def on_shutdown(self, _previous: Any) -> bool | None:
+        await self._stop_running()
+        return await self._user("custom_on_shutdown")
+
+    async def _user(self, name: str) -> Any:
+        """Run the user method ``name`` (no arguments): ``async def`` awaited on the loop, ``def``
+        in a worker thread (a sync method that returns an awaitable has it awaited on the loop).
+        A method not overridden costs nothing. On cancellation a sync method's thread is
+        abandoned: it finishes on its own."""
+        method = getattr(self, name)
+        if getattr(type(self), name) is getattr(BaseComponent, name):
+            return None
+        if inspect.iscoroutinefunction(method):
+            return await method()
+        return await _maybe_await(await anyio.to_thread.run_sync(method, abandon_on_cancel=True))
+
+    async def _stop_running(self) -> None:
+        await self._stop_run_type()
         if self._engine is not None:
             engine, self._engine = self._engine, None
             await engine.__aexit__(None, None, None)
@@ -313,10 +355,10 @@ class BaseComponent:
                 or cls._execute_once is not BaseComponent._execute_once)
 
     async def _step(self) -> None:
-        await _maybe_await(self._execution_step())
+        await self._user("_execution_step")
         if not self._executed_once:  # after the first step, as in Sugarcoat
             self._executed_once = True
-            await _maybe_await(self._execute_once())
+            await self._user("_execute_once")
 
     async def _on_main_request(self, request: Any) -> Any:
         """The main service: ``main_service_callback`` (``async def`` on the loop, ``def`` in a thread)."""
@@ -430,9 +472,9 @@ class BaseComponent:
             raise ValueError(f"component '{self.node_name}' has no configuration field "
                              f"{', '.join(unknown)} (fields: {', '.join(sorted(known))})")
         config = attrs.evolve(self.config, **dict(zip(params_names, new_values, strict=True)))
+        self.check_config(config)
         if keep_alive or self.lifecycle_state != "active":
-            self._use_config(config)
-            return True
+            return await _applied(self._use_config(config))
         return await self._transition(self._swap_config(config))
 
     async def _swap_config(self, config: ComponentConfig) -> bool:
@@ -441,10 +483,55 @@ class BaseComponent:
         self._use_config(config)
         return await self._start()
 
-    def _use_config(self, config: ComponentConfig) -> None:
-        self.config = config
-        if self._parameters is not None:
+    def check_config(self, config: ComponentConfig) -> None:
+        """Refuse (``ValueError``) a configuration this component cannot run with: beyond the
+        config class's own validation, a ``server`` / ``action_server`` run type needs the
+        component's main service / action type."""
+        if config.run_type == "server" and self.main_srv_type is None:
+            raise ValueError(f"component '{self.node_name}' cannot use run_type 'server': it has no "
+                             "main_srv_type")
+        if config.run_type == "action_server" and self.main_action_type is None:
+            raise ValueError(f"component '{self.node_name}' cannot use run_type 'action_server': it has "
+                             "no main_action_type")
+
+    def _use_config(self, config: ComponentConfig,
+                    sync_parameters: bool = True) -> asyncio.Future[bool] | None:
+        """Make ``config`` the component's configuration, effective at once: a new
+        ``status_rate`` retimes the heartbeat and a new ``loop_rate`` the running step timer now;
+        a new ``run_type`` while ACTIVE swaps the run-type machinery in a transition of its own
+        (one at a time with start/stop), returned (None when there is none). The ROS parameters
+        are written back and every ``config_listeners`` entry is called."""
+        old, self.config = self.config, config
+        retype: asyncio.Future[bool] | None = None
+        if sync_parameters and self._parameters is not None:
             self._parameters.sync()
+        if self._health is not None and config.status_rate != old.status_rate:
+            self._health.retime(config.status_rate)
+        if self._timer is not None and config.loop_rate != old.loop_rate:
+            self._timer.retime(1.0 / config.loop_rate)
+        if config.run_type != old.run_type and self.lifecycle_state == "active":
+            retype = asyncio.ensure_future(self._transition(self._retype()))
+            retype.add_done_callback(self._retyped)
+        for listener in list(self.config_listeners):
+            try:
+                listener()
+            except Exception:
+                log.exception("%s: a config listener failed", self.node_name)
+        return retype
+
+    async def _retype(self) -> bool:
+        if self.lifecycle_state != "active":
+            return True  # it went down meanwhile: the next activation starts the new run type
+        await self._stop_run_type()
+        self._start_run_type()
+        return True
+
+    def _retyped(self, task: asyncio.Future[bool]) -> None:
+        if not task.cancelled() and task.exception() is not None:
+            error = task.exception()
+            log.error("%s: run_type '%s' could not start: %r", self.node_name, self.config.run_type, error)
+            self.health_status.set_fail_component(msg=f"run_type '{self.config.run_type}' could not "
+                                                      f"start: {error}")
 
     @component_action
     async def reconfigure(self, new_config: Any, keep_alive: bool = False) -> bool:
@@ -462,10 +549,10 @@ class BaseComponent:
         else:
             raise TypeError(f"reconfigure: expected a {type(self.config).__name__}, a dict or a file "
                             f"path, not {type(new_config).__name__}")
+        self.check_config(config)
         if keep_alive or self.node is None:
             self.config_file = config_file
-            self._use_config(config)
-            return True
+            return await _applied(self._use_config(config))
         return await self._transition(self._reconfigure(config, config_file))
 
     async def _reconfigure(self, config: ComponentConfig, config_file: str | None) -> bool:
@@ -523,6 +610,19 @@ def _without_fallbacks(value: Any) -> Any:
 
 def _construct(cls: type[BaseComponent], args: tuple[Any, ...], kwargs: dict[str, Any]) -> BaseComponent:
     return cls(*args, **kwargs)
+
+
+async def _applied(retype: asyncio.Future[bool] | None) -> bool:
+    """True once a configuration change is in effect (False when its new run type failed to start)."""
+    if retype is None:
+        return True
+    await asyncio.wait({retype})
+    return not retype.cancelled() and retype.exception() is None and retype.result()
+
+
+def _one_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return f"{type(error).__name__}: {text.splitlines()[0]}" if text else type(error).__name__
 
 
 async def _maybe_await(value: Any) -> Any:

@@ -17,3 +17,16 @@ class RemoteActionError(RuntimeError):
 
 class ProcessExitedError(RuntimeError):
     """A component's process ended while the launcher still needed it."""
+
+
+class BringupError(RuntimeError):
+    """The launcher could not bring the system up (what ``async with launcher`` raises then, once
+    everything it started is shut down again): ``components`` names those that failed, and the
+    message says, in one line, which and why (the full cause is the ``__cause__``)."""
+
+    def __init__(self, components: tuple[str, ...], reason: str) -> None:
+        names = ", ".join(f"'{name}'" for name in components)
+        label = "component" if len(components) == 1 else "components"
+        super().__init__(f"bringup failed: {label} {names}: {reason}")
+        self.components = components
+        self.reason = reason

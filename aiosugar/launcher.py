@@ -25,7 +25,7 @@ from ._numbers import is_positive_finite
 from .action import Action
 from .actions import ShutdownAction
 from .component import BaseComponent
-from .errors import EngineStoppedError, ProcessExitedError
+from .errors import BringupError, EngineStoppedError, ProcessExitedError
 from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
@@ -48,7 +48,10 @@ class Launcher:
     """``async with launcher:`` starts the bridge and the Monitor, starts the components (attached
     here, or each in a process of its own), configures and activates those to activate
     (concurrently, within ``activation_timeout`` seconds, default 60), and on exit shuts every
-    component down and reaps every process. ``bringup()`` does the same, blocking until
+    component down and reaps every process. A bringup that fails shuts down what it started and
+    raises one ``BringupError`` naming the component(s) and why, in one line (with
+    ``on_process_fail`` a process that dies during the bringup is respawned like any other
+    first, and the bringup waits for it). ``bringup()`` does the same, blocking until
     SIGINT/SIGTERM (uvloop when installed). ``config_file`` configures every component that has
     none of its own (its section, over the common ``/**`` one)."""
 
@@ -74,6 +77,7 @@ class Launcher:
         self._respawn_policy: RespawnPolicy | None = None
         self._liveness_timeout: float | None = None
         self._remote_runs: dict[str, RemoteRuns] = {}
+        self._specs: dict[str, spec.ProcessSpec] = {}
         self._execute_clients: dict[str, Any] = {}
         #: callable event id → its events on the component side of bridges
         self._bridged: dict[str, list[Event]] = {}
@@ -153,14 +157,15 @@ class Launcher:
         plan = self.routing()  # every routing error before anything starts
         routed = self._component_routes(plan)
         in_child = [component for component in self._components if component.node_name in self._in_child]
-        specs = {component.node_name: spec.encode(spec.ProcessSpec(
-                     component, routed[component.node_name], self.namespace,
-                     self._log_levels.get(component.node_name)))
-                 for component in in_child}
+        self._specs = {component.node_name: spec.ProcessSpec(
+                           component, routed[component.node_name], self.namespace,
+                           self._log_levels.get(component.node_name))
+                       for component in in_child}
+        specs = {name: spec.encode(process_spec) for name, process_spec in self._specs.items()}
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
-                                             preload=tuple(sorted(modules)))
+                                             preload=tuple(sorted(modules)), respec=self._respec)
         self._processes.prepare()  # the fork server imports while the launcher starts its bridge
         bridge = Bridge()
         try:
@@ -174,24 +179,63 @@ class Launcher:
             self._monitor = Monitor(bridge, self._bound(plan), self.namespace)
             self._watch_remote_runs(routed)
             self._processes.supervise(self._monitor.node, self.namespace)
-            try:
-                async with asyncio.timeout(self.activation_timeout), asyncio.TaskGroup() as group:
-                    for name in self._processes:
-                        group.create_task(self._processes.spawn(name))
-                    for component in self._components:
-                        if component.node_name not in self._in_child:
-                            group.create_task(self._attach(component, routed[component.node_name]))
-            except TimeoutError:
-                late = [name for name in self._processes
-                        if self._processes[name].lifecycle_state == "spawning"]
-                raise TimeoutError(f"component processes not started within {self.activation_timeout} s: "
-                                   f"{', '.join(late)}") from None
+            attaching = [(name, self._processes.spawn_first(name)) for name in self._processes]
+            attaching += [(c.node_name, self._attach(c, routed[c.node_name])) for c in self._components
+                          if c.node_name not in self._in_child]
+            await self._each(attaching, "not started")
             await self._monitor.__aenter__()
-            await asyncio.gather(self._activate(self._to_activate), self._all_answering())
+            await self._each([*((c.node_name, self._activated(c)) for c in self._to_activate),
+                              *((name, self._answering(name)) for name in self._processes)], "not ACTIVE")
         except BaseException:
             await self.__aexit__(None, None, None)
             raise
         return self
+
+    def _respec(self, name: str, config: str) -> bytes:
+        """``name``'s spec carrying configuration state ``config`` (for its respawn)."""
+        return spec.encode(dataclasses.replace(self._specs[name], config=config))
+
+    async def _each(self, work: list[tuple[str, Awaitable[Any]]], late: str) -> None:
+        """Run each component's bringup ``work`` concurrently, within ``activation_timeout`` s.
+        The first that fails cancels the others and raises a ``BringupError`` naming its
+        component and the first line of its error; at the deadline, one naming those still
+        busy (``late``: what they are, e.g. "not ACTIVE"), with their lifecycle states."""
+        tasks = [(name, asyncio.ensure_future(job)) for name, job in work]
+        try:
+            async with asyncio.timeout(self.activation_timeout):
+                pending = {task for _, task in tasks}
+                while pending:
+                    done, pending = await asyncio.wait(pending, return_when=asyncio.FIRST_EXCEPTION)
+                    for name, task in tasks:
+                        if task in done and task.exception() is not None:
+                            error = task.exception()
+                            raise BringupError((name,), _one_line(name, error)) from error
+        except TimeoutError:
+            busy = tuple(dict.fromkeys(name for name, task in tasks if not task.done()))
+            states = ", ".join(f"'{name}' {self._state_of(name)}" for name in busy)
+            raise BringupError(busy, f"{late} within {self.activation_timeout} s ({states})") from None
+        finally:
+            for _, task in tasks:
+                task.cancel()
+            await asyncio.gather(*(task for _, task in tasks), return_exceptions=True)
+
+    def _state_of(self, name: str) -> str:
+        host = self._processes.get(name) or next(c for c in self._components if c.node_name == name)
+        return host.lifecycle_state
+
+    async def _activated(self, component: BaseComponent) -> None:
+        """Configure and activate ``component`` (its process through ``ComponentProcesses.start``:
+        one that dies meanwhile is respawned by the policy); raises saying why it is not ACTIVE."""
+        name = component.node_name
+        if name in self._processes:
+            if not await self._processes.start(name):
+                why = self._processes[name].transition_error
+                raise RuntimeError(f"failed to activate ({why or 'its transition failed'}; it is "
+                                   f"{self._processes[name].lifecycle_state})")
+        elif not await component.start():
+            why = component.transition_error
+            raise RuntimeError(f"failed to activate ({why or 'its transition failed'}; it is "
+                               f"{component.lifecycle_state})")
 
     def _component_routes(self, plan: RoutingPlan) -> dict[str, list[tuple[Event, list[Action]]]]:
         """Per component, the events it watches: its topic events and its side of each bridge."""
@@ -235,14 +279,6 @@ class Launcher:
                 events = {event.id: (event, len(actions)) for event, actions in routed[name]}
                 self._remote_runs[name] = RemoteRuns(self._monitor.node, topic, events)
 
-    async def _all_answering(self) -> None:
-        try:
-            async with asyncio.timeout(self.activation_timeout):
-                await asyncio.gather(*(self._answering(name) for name in self._processes))
-        except TimeoutError:
-            raise TimeoutError(f"component processes not answering execute_method within "
-                               f"{self.activation_timeout} s") from None
-
     async def _answering(self, name: str) -> None:
         """Until the new process answers on ``execute_method``: Fast DDS drops a response to a
         client whose reader the (new) server has not matched yet, so a first call made at once
@@ -270,25 +306,6 @@ class Launcher:
         node = await component.attach(self._bridge, self.namespace, routed)
         if component.node_name in self._log_levels:
             set_node_log_level(node, self._log_levels[component.node_name])
-
-    def _host(self, component: BaseComponent) -> Any:
-        """What runs ``component``'s lifecycle: its process, or the component itself."""
-        return self._processes.get(component.node_name, component)
-
-    async def _activate(self, components: Sequence[BaseComponent]) -> None:
-        hosts = [self._host(component) for component in components]
-        try:
-            async with asyncio.timeout(self.activation_timeout), asyncio.TaskGroup() as group:
-                starts = [group.create_task(host.start()) for host in hosts]
-            started = [start.result() for start in starts]
-        except TimeoutError:
-            waiting = [component.node_name for component, host in zip(components, hosts, strict=True)
-                       if host.lifecycle_state != "active"]
-            raise TimeoutError(f"components not ACTIVE within {self.activation_timeout} s: "
-                               f"{', '.join(waiting)}") from None
-        failed = [c.node_name for c, ok in zip(components, started, strict=True) if not ok]
-        if failed:
-            raise RuntimeError(f"components failed to activate: {', '.join(failed)}")
 
     async def __aexit__(self, *exc_info: Any) -> None:
         """Stop the Monitor first (no action may start a component being shut down), then the
@@ -442,3 +459,16 @@ class Launcher:
         finally:
             for signum in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(signum)
+
+
+def _one_line(name: str, error: BaseException) -> str:
+    """Why ``name`` failed, in one line: the first line of ``error``'s message without a leading
+    "component '<name>'" (the caller names it) nor the "its last output:" that introduces the
+    process's output (logged when it died), prefixed with the error's type unless it is a plain
+    ``RuntimeError`` or ``ProcessExitedError``."""
+    text = str(error).strip()
+    first = text.splitlines()[0] if text else ""
+    first = first.removeprefix(f"component '{name}' ").removesuffix("; its last output:")
+    if type(error) in (RuntimeError, ProcessExitedError) and first:
+        return first
+    return f"{type(error).__name__}: {first}" if first else type(error).__name__

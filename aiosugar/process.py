@@ -71,6 +71,9 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
     control = await _control.writer(control_fd)
     commands = await _control.reader(sys.stdin.fileno())
     component = process_spec.component
+    if process_spec.config is not None:  # a respawn: the config its predecessor last reported
+        spec.restore_config(component, process_spec.config)
+    component.config_listeners.append(lambda: _report_config(component, control))
     async with Bridge() as bridge:
         node = await component.attach(bridge, process_spec.namespace, process_spec.routed)
         try:
@@ -88,6 +91,18 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
             await component.detach()
     control.close()
     return exit_code
+
+
+def _report_config(component: Any, control: asyncio.WriteTransport) -> None:
+    """Tell the launcher the component's configuration (after every accepted change), so that a
+    respawn restores it; one that cannot be pickled is logged, and a respawn restores the last
+    one reported."""
+    try:
+        state = spec.config_state(component)
+    except ValueError as exc:
+        log.error("%s; a respawn would restore the last configuration reported", exc)
+        return
+    control.write(_control.line({"config": state}))
 
 
 async def _first(reading: asyncio.Task[None], stopped: asyncio.Event) -> None:
@@ -121,6 +136,8 @@ async def _run_command(request: dict[str, Any], component: Any, control: asyncio
         if op not in _control.OPS:
             raise ValueError(f"unknown command {op!r} (known: {', '.join(sorted(_control.OPS))})")
         reply["result"] = await getattr(component, op)(**request.get("kwargs", {}))
+        if reply["result"] is False and component.transition_error:
+            reply["why"] = component.transition_error
     except Exception as exc:
         log.exception("command %r failed", op)
         reply["error"] = f"{type(exc).__name__}: {exc}"

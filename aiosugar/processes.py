@@ -46,10 +46,13 @@ class ComponentProcesses:
     def __init__(self, specs: dict[str, bytes], policy: RespawnPolicy | None = None,
                  liveness_timeout: float | None = None, start_timeout: float = 60.0,
                  ready: Callable[[str], Awaitable[None]] | None = None,
-                 preload: tuple[str, ...] = ()) -> None:
+                 preload: tuple[str, ...] = (),
+                 respec: Callable[[str, str], bytes] | None = None) -> None:
         """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
         back (the launcher's own bringup awaits it beside its activation phase). ``preload``: the
-        modules of the component classes, which the fork server imports once for every child."""
+        modules of the component classes, which the fork server imports once for every child.
+        ``respec(name, config)``: ``name``'s spec carrying configuration state ``config`` (what
+        its process last reported), for its respawn; without it a respawn gets the first spec."""
         forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
         self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
         self._processes = {name: self._process(name, spec) for name, spec in specs.items()}
@@ -57,6 +60,11 @@ class ComponentProcesses:
         self._liveness_timeout = liveness_timeout
         self._start_timeout = start_timeout
         self._ready = ready
+        self._respec = respec
+        #: names being started by ``start``: a respawn of theirs is started too
+        self._starting: set[str] = set()
+        #: per name with a respawn under way: settled when it is back or given up on
+        self._comebacks: dict[str, asyncio.Future[None]] = {}
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
@@ -70,9 +78,9 @@ class ComponentProcesses:
         if self._forkserver is not None:
             self._forkserver.prestart()
 
-    def _process(self, name: str, spec: bytes) -> ComponentProcess:
+    def _process(self, name: str, spec: bytes, config: str | None = None) -> ComponentProcess:
         launch = None if self._forkserver is None else functools.partial(self._forkserver.spawn, name)
-        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch)
+        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch, config=config)
 
     @property
     def respawns(self) -> bool:
@@ -108,6 +116,48 @@ class ComponentProcesses:
         if self._respawner is not None:
             self._respawner.started(name)
 
+    async def spawn_first(self, name: str) -> None:
+        """``spawn`` for the bringup: with a respawn policy, a process that dies before it is
+        attached is respawned like any other, and this returns once one is attached (or raises
+        ``ProcessExitedError`` saying why it was given up on)."""
+        process = self._processes[name]
+        try:
+            await self.spawn(name)
+        except ProcessExitedError:
+            if self._respawner is None:
+                raise
+            await self.until_back(name, process)
+
+    async def start(self, name: str) -> bool:
+        """Configure and activate ``name``'s process; True when ACTIVE, False when its component
+        refused. With a respawn policy, a process that dies meanwhile (a crash in its first
+        configure or activate) is respawned like any other and started again, until one is
+        ACTIVE or it is given up on (``ProcessExitedError`` saying why). Unbounded: the caller
+        bounds it (the launcher by ``activation_timeout``)."""
+        self._starting.add(name)
+        try:
+            while True:
+                process = self._processes[name]
+                try:
+                    return await process.start()
+                except ProcessExitedError:
+                    if self._respawner is None:
+                        raise
+                await self.until_back(name, process)
+                if self._processes[name].lifecycle_state == "active":
+                    return True
+        finally:
+            self._starting.discard(name)
+
+    async def until_back(self, name: str, process: ComponentProcess) -> None:
+        """Once ``process`` (``name``'s, which died) is replaced by a respawn that came back;
+        ``ProcessExitedError`` when it is not respawned or is given up on."""
+        comeback = self._comebacks.get(name)
+        if comeback is not None:
+            await asyncio.shield(comeback)
+        elif self._processes[name] is process:
+            raise ProcessExitedError(f"component '{name}' {process.how_it_ended}; it is not respawned")
+
     async def lifecycle(self, name: str, transition: str, *args: Any, **kwargs: Any) -> Any:
         """``start`` / ``stop`` / ``restart`` of ``name``'s current process."""
         return await getattr(self._processes[name], transition)(*args, **kwargs)
@@ -126,6 +176,9 @@ class ComponentProcesses:
         if process.returncode == 0:
             log.error("component '%s' exited with code 0 without being asked: not respawned", process.name)
             return
+        comeback = self._comebacks.get(process.name)
+        if comeback is None or comeback.done():
+            self._comebacks[process.name] = asyncio.get_running_loop().create_future()
         self._respawner.failed(process.name, process.how_it_ended)
 
     async def _note_ports(self) -> None:
@@ -146,17 +199,19 @@ class ComponentProcesses:
 
     async def _respawn(self, name: str) -> None:
         old = self._processes[name]
-        new = self._process(name, old.spec)
+        spec = old.spec if old.config is None or self._respec is None else self._respec(name, old.config)
+        new = self._process(name, spec, old.config)  # the configuration its predecessor last had
         self._processes[name] = new
         self._track(self._reap(old))  # beside the new one: its shared-memory sweep takes a while
+        activate = old.last_state == "active" or name in self._starting
         try:
             async with asyncio.timeout(self._start_timeout):
                 await self.spawn(name)
-                waits = [new.start()] if old.last_state == "active" else []
+                waits = [new.start()] if activate else []
                 if self._ready is not None:
                     waits.append(self._ready(name))
                 results = await asyncio.gather(*waits)
-                if waits and old.last_state == "active" and not results[0]:
+                if activate and not results[0]:
                     raise RuntimeError("it did not become ACTIVE again")
         except ProcessExitedError:
             # the new process died while starting: its exit was reported like any other, so
@@ -164,12 +219,20 @@ class ComponentProcesses:
             log.debug("component '%s' died while being respawned", name)
             return
         log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
+        comeback = self._comebacks.pop(name, None)
+        if comeback is not None and not comeback.done():
+            comeback.set_result(None)
 
     async def _reap(self, old: ComponentProcess) -> None:
         await old.close(0.0)  # it has exited: its last output, and its shared memory if it was killed
         self.leftovers |= old.leftovers
 
     def _give_up(self, name: str, why: str) -> None:
+        comeback = self._comebacks.pop(name, None)
+        if comeback is not None and not comeback.done():
+            comeback.set_exception(ProcessExitedError(
+                f"component '{name}' {why}; given up after {self.attempts(name)} respawn(s)"))
+            comeback.exception()  # retrieved: nobody may be waiting for it
         self._giveup.publish(ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
                                              msg=f"component '{name}' {why}; not respawned again",
                                              src_components=[name]))
@@ -178,6 +241,12 @@ class ComponentProcesses:
         """Stop supervising, then shut every process down; per name, its exit code or error."""
         if self._respawner is not None:
             await self._respawner.aclose()
+        for name, comeback in self._comebacks.items():
+            if not comeback.done():
+                comeback.set_exception(ProcessExitedError(f"component '{name}': the launcher is "
+                                                          "shutting down (no more respawns)"))
+                comeback.exception()
+        self._comebacks.clear()
         if self._liveness is not None:
             self._liveness.close()
         await asyncio.gather(*self._background, return_exceptions=True)

@@ -11,6 +11,8 @@ file works: the child imports that file as ``__mp_main__`` (guarded by ``if __na
 
 from __future__ import annotations
 
+import base64
+import binascii
 import json
 import os
 import pickle
@@ -38,6 +40,30 @@ class ProcessSpec:
     namespace: str = ""
     #: ``debug`` / ``info`` / ``warn`` / ``error`` / ``fatal``, or None for the defaults
     log_level: str | None = None
+    #: the component's current configuration (``config_state``) when it differs from the one it
+    #: was declared with: a respawn carries the configuration its predecessor last reported
+    config: str | None = None
+
+
+def config_state(component: Any) -> str:
+    """``component``'s configuration and config file, as the text a respawned process restores
+    (a pickle, base64: it travels in a JSON control line and back in the next spec). A config
+    that cannot be pickled raises ``ValueError``."""
+    try:
+        payload = pickle.dumps((component.config, component.config_file), protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, TypeError, AttributeError) as exc:
+        raise ValueError(f"the config of component '{component.node_name}' cannot be sent: {exc}") from exc
+    return base64.b64encode(payload).decode("ascii")
+
+
+def restore_config(component: Any, state: str) -> None:
+    """Give ``component`` the configuration ``state`` (from ``config_state``) holds; ``ValueError``
+    when it is not such a state."""
+    try:
+        config, config_file = pickle.loads(base64.b64decode(state, validate=True))
+    except (binascii.Error, pickle.UnpicklingError, EOFError, ValueError, TypeError) as exc:
+        raise ValueError(f"not a component configuration state: {exc}") from exc
+    component.config, component.config_file = config, config_file
 
 
 def encode(spec: ProcessSpec) -> bytes:
@@ -48,7 +74,10 @@ def encode(spec: ProcessSpec) -> bytes:
         check_serialisable(spec)  # names the culprit; only when the whole spec does not pickle
         raise ValueError(f"the spec of component '{getattr(spec.component, 'node_name', spec.component)}' "
                          f"cannot be sent to its process: {exc}") from exc
-    header = {"sys_path": list(sys.path), "main": _main_reference() if b"__main__" in payload else {}}
+    # a config state reported by a child names the recipe's classes by its ``__mp_main__``
+    needs_main = b"__main__" in payload or (spec.config is not None and b"__mp_main__" in
+                                            base64.b64decode(spec.config))
+    header = {"sys_path": list(sys.path), "main": _main_reference() if needs_main else {}}
     return _frame(json.dumps(header).encode()) + _frame(payload)
 
 

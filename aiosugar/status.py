@@ -119,6 +119,10 @@ class StatusPublisher:
         stamp = self._node.rcl.get_clock().now().to_msg()
         self._diagnostics.publish(self._status.diagnostics(self._node.fully_qualified_name, stamp))
 
+    def retime(self, rate: float) -> None:
+        """Beat at ``rate`` Hz from now on (the next beat is ``1/rate`` s from now)."""
+        self._heartbeat.retime(1.0 / rate)
+
     def close(self) -> None:
         self._heartbeat.cancel()
         self._status.remove_listener(self._on_change)

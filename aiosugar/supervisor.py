@@ -26,6 +26,8 @@ from .forking import ForkedChild
 
 log = logging.getLogger("aiosugar.launcher")
 
+#: the lifecycle states that are not transitions (``last_state`` is one of them, or ``spawning``)
+_PRIMARY_STATES = frozenset({"unconfigured", "inactive", "active", "finalized"})
 #: lines of a child's output kept for the error message when it dies
 _TAIL_LINES = 30
 
@@ -56,16 +58,22 @@ class ComponentProcess:
 
     def __init__(self, name: str, spec: bytes, output: TextIO | None = None,
                  on_exit: Callable[[ComponentProcess], None] | None = None,
-                 launch: Launch | None = None) -> None:
+                 launch: Launch | None = None, config: str | None = None) -> None:
         """``launch`` starts the OS process (``exec_process`` by default; a ``ForkServer``'s
-        ``spawn`` forks it from a template)."""
+        ``spawn`` forks it from a template). ``config``: the configuration state ``spec``
+        carries, if it is not the declared one."""
         self.name = name
         self.spec = spec
+        #: the component's configuration as its process last reported it (``spec.config_state``),
+        #: or the one its spec carries; None: the declared one
+        self.config = config
+        #: why its last start failed, as the child reported it (None when it did not say)
+        self.transition_error: str | None = None
         self._launch = launch or exec_process
         self._output = output
         #: called (on the loop) when the process ends without having been asked to
         self.on_exit = on_exit
-        #: the last lifecycle state the child reported before it ended
+        #: the last primary lifecycle state (not a transition) the child reported before it ended
         self.last_state = "spawning"
         #: set once it answered on execute_method (the launcher's ping): calls wait for it
         self.answering = asyncio.Event()
@@ -195,9 +203,15 @@ class ComponentProcess:
                 log.error("component '%s': unreadable control line %r: %s", self.name, raw[:200], exc)
                 continue
             if "state" in message:
-                self._state = self.last_state = str(message["state"])
+                self._state = str(message["state"])
+                if self._state in _PRIMARY_STATES:
+                    self.last_state = self._state
                 self._attached.set()
+            elif "config" in message:
+                self.config = str(message["config"])
             elif "reply" in message:
+                if "why" in message:
+                    self.transition_error = str(message["why"])
                 _control.settle(self._pending, message["reply"], message, f"component '{self.name}'",
                                 "result")
 

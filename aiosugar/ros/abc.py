@@ -73,6 +73,10 @@ class Timer(ABC):
     def stop(self) -> None:
         """No further ticks; a callback in progress finishes first."""
 
+    @abstractmethod
+    def retime(self, period: float) -> None:
+        """Tick every ``period`` s from now on (a callback in progress finishes first)."""
+
 
 class RosNode(ABC):
     """A ROS node whose entities deliver to the loop."""

@@ -37,7 +37,7 @@ class LoopTimer(Timer):
     Ticks are on a fixed grid from the start, so they do not drift; a callback that overruns makes
     the timer skip the missed ticks (logged at debug) rather than fire a burst. ``async def``
     callbacks are awaited, so ticks of one timer never overlap. An exception is logged and the
-    timer keeps ticking.
+    timer keeps ticking. ``retime(period)`` takes effect at once: the grid starts again from then.
     """
 
     def __init__(self, period: float, callback: Callable[[], Awaitable[None] | None],
@@ -49,21 +49,41 @@ class LoopTimer(Timer):
         self._name = name
         self._in_callback = False
         self._stopping = False
+        self._regrid = False
         self._task = asyncio.get_running_loop().create_task(self._run(), name=f"aiosugar-{name}")
 
     async def _run(self) -> None:
-        async for _ in ticks(self.period, self._name):
-            self._in_callback = True
-            try:
-                result = self._callback()
-                if inspect.isawaitable(result):
-                    await result
-            except Exception:
-                log.exception("%s callback raised; the timer keeps running", self._name)
-            finally:
-                self._in_callback = False
-            if self._stopping:
-                return
+        while True:
+            self._regrid = False
+            async for _ in ticks(self.period, self._name):
+                self._in_callback = True
+                try:
+                    result = self._callback()
+                    if inspect.isawaitable(result):
+                        await result
+                except Exception:
+                    log.exception("%s callback raised; the timer keeps running", self._name)
+                finally:
+                    self._in_callback = False
+                if self._stopping:
+                    return
+                if self._regrid:
+                    break
+
+    def retime(self, period: float) -> None:
+        """Tick every ``period`` seconds from now on: the next tick is ``period`` s from now (or
+        from the end of a callback in progress, which finishes first). ``ValueError`` for a
+        period that is not a positive number of seconds."""
+        if not is_positive_finite(period):
+            raise ValueError(f"timer period must be a positive number of seconds, not {period!r}")
+        self.period = period
+        if self._task.done():
+            return
+        if self._in_callback:
+            self._regrid = True  # the loop starts a new grid once the callback returns
+            return
+        self._task.cancel()
+        self._task = asyncio.get_running_loop().create_task(self._run(), name=f"aiosugar-{self._name}")
 
     @property
     def active(self) -> bool:

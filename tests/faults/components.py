@@ -46,7 +46,7 @@ class Crasher(BaseComponent):
     def __init__(self, name: str = "crasher") -> None:
         super().__init__(name, config=ComponentConfig(run_type="event"))
 
-    def custom_on_activate(self) -> None:
+    async def custom_on_activate(self) -> None:
         asyncio.get_running_loop().call_later(0.2, os._exit, 3)
 
 

@@ -51,7 +51,8 @@ class JazzyLifecycleNode(JazzyNode):
         super().__init__(rcl, inbox, on_destroy)
         self._hooks = hooks
         self._transition_lock = asyncio.Lock()
-        #: called on the loop with the new state's label after every transition
+        #: called on the loop with the state's label when a transition starts (the transition
+        #: state, e.g. ``activating``) and when it ends (the new primary state)
         self.state_listeners: list[Callable[[str], None]] = []
         original = rcl._service_change_state
         rcl._services.remove(original)
@@ -99,6 +100,7 @@ class JazzyLifecycleNode(JazzyNode):
                 return False
             initial = self.state
             machine.trigger_transition_by_id(transition_id, True)
+            self._announce()  # the transition state (``activating`` ...): a slow hook shows as such
             try:
                 code = await self._run_hook(initial)
             except asyncio.CancelledError:  # leave the transition state, or every later request fails
