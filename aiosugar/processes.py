@@ -213,6 +213,9 @@ class ComponentProcesses:
                 results = await asyncio.gather(*waits)
                 if activate and not results[0]:
                     raise RuntimeError("it did not become ACTIVE again")
+        except TimeoutError:
+            raise TimeoutError(f"not {'ACTIVE' if activate else 'answering'} within {self._start_timeout} s "
+                               f"(it is {new.lifecycle_state})") from None
         except ProcessExitedError:
             # the new process died while starting: its exit was reported like any other, so
             # this failure is already counted (counting it again ran two respawns at once)

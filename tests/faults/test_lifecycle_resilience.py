@@ -171,8 +171,11 @@ async def settings(launcher: Launcher, tuned: Tuned) -> dict[str, Any]:
     return await launcher.execute(Action(tuned.settings), timeout=10)
 
 
-@pytest.mark.parametrize("how", ["set_param", "SetParameters", "reconfigure"])
-async def test_runtime_config_is_kept_across_a_respawn(peer, how: str, record) -> None:
+@pytest.mark.parametrize("how, spawn", [("set_param", "fork"), ("SetParameters", "fork"),
+                                        ("reconfigure", "fork"), ("set_param", "exec")])
+async def test_runtime_config_is_kept_across_a_respawn(peer, monkeypatch: pytest.MonkeyPatch, how: str,
+                                                       spawn: str, record) -> None:
+    monkeypatch.setenv("AIOSUGAR_SPAWN", spawn)
     tuned = Tuned()
     launcher = Launcher()
     launcher.add_pkg([tuned], multiprocessing=True)
