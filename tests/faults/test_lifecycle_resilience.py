@@ -187,7 +187,7 @@ async def test_runtime_config_is_kept_across_a_respawn(peer, monkeypatch: pytest
             assert await launcher.execute(update) is True
         elif how == "SetParameters":  # a plain rclpy peer; run_type in capitals
             setter = peer("set_parameters.py", "tuned", "loop_rate=20.0", "status_rate=4.0", "run_type=EVENT")
-            setter.wait_for_line("done")
+            await asyncio.to_thread(setter.wait_for_line, "done")
             assert setter.lines[1:] == [
                 "loop_rate successful=True reason=", "status_rate successful=True reason=",
                 "run_type successful=True reason=", "loop_rate=20.0", "status_rate=4.0", "run_type=event",
@@ -217,8 +217,17 @@ async def test_runtime_config_is_kept_across_a_respawn(peer, monkeypatch: pytest
     record(True, seconds)
 
 
+async def set_by_peer(peer: Any, name: str, **values: object) -> list[str]:
+    """Set parameters of ``name`` from a plain rclpy peer; what it printed (results, read-backs)."""
+    setter = peer("set_parameters.py", name, *(f"{key}={value}" for key, value in values.items()))
+    await asyncio.to_thread(setter.wait_for_line, "done")
+    setter.stop()
+    return setter.lines[1:-1]
+
+
 @PLACEMENTS
-async def test_rate_and_run_type_changes_take_effect_at_once(ros, multiprocessing: bool, record) -> None:
+async def test_rate_and_run_type_changes_take_effect_at_once(ros, peer, multiprocessing: bool,
+                                                             record) -> None:
     tuned = Tuned()
     beats = Beats(ros, "tuned")
     launcher = Launcher()
@@ -245,6 +254,9 @@ async def test_rate_and_run_type_changes_take_effect_at_once(ros, multiprocessin
         first_beat = beats.after(changed)[0] - changed
         assert 0.07 < period < 0.15, f"heartbeat period {period:.3f} s after status_rate 10 Hz"
         assert first_beat < 0.3  # not the old 0.5 s grid
+        assert await set_by_peer(peer, "tuned", status_rate=4.0) == [
+            "status_rate successful=True reason=", "status_rate=4.0"]
+        assert 0.2 < await beats.period_after(time.monotonic(), beats=4) < 0.3  # set from a peer: 4 Hz
 
         assert 0.07 < await step_period(time.monotonic()) < 0.15  # 10 Hz at launch
         changed = time.monotonic()
@@ -255,7 +267,8 @@ async def test_rate_and_run_type_changes_take_effect_at_once(ros, multiprocessin
         settled = await settings(launcher, tuned)  # in effect once the change is answered
         assert settled["run_type"] == "event" and settled["parameters"]["run_type"] == "event"
         assert not settled["stepping"]
-        assert await launcher.execute(actions.update_parameter(tuned, "run_type", "TIMED")) is True
+        assert await set_by_peer(peer, "tuned", run_type="TIMED") == ["run_type successful=True reason=",
+                                                                      "run_type=timed"]
         settled = await settings(launcher, tuned)
         assert settled["parameters"]["run_type"] == "timed" and settled["stepping"]
         await step_period(time.monotonic(), steps=3)  # stepping again
