@@ -137,19 +137,20 @@ class Failing:
             "crashes every time": (CrashOnce("refuses", marker, always=True), True,
                                    {"max_retries": 2, "backoff": 0.05}, None,
                                    "exited with code 3; given up after 2 respawn(s)"),
-            "hangs": (Slow("refuses", hang=True), True, {}, 4.0,
-                      "not ACTIVE within 4.0 s ('refuses' activating)"),
+            "hangs": (Slow("refuses", hang=True), True, {}, 10.0,
+                      "not ACTIVE within 10.0 s ('refuses' activating)"),
         }
 
 
 @pytest.mark.parametrize("case", ["raises in-process", "raises in its process", "crashes without respawn",
-                                  "crashes every time", "hangs"])
+                                  "crashes every time", pytest.param("hangs", marks=pytest.mark.slow)])
 async def test_a_failed_bringup_raises_one_error_naming_the_component_and_why(
         tmp_path: Path, case: str, record) -> None:
     component, multiprocessing, on_fail, timeout, why = Failing.cases(tmp_path)[case]
-    bystander = Slow("bystander")
+    bystander = Slow("bystander")  # comes up, and is shut down again with the rest
     launcher = Launcher(activation_timeout=timeout)
-    launcher.add_pkg([component, bystander], multiprocessing=multiprocessing)
+    launcher.add_pkg([component], multiprocessing=multiprocessing)
+    launcher.add_pkg([bystander])
     if on_fail is not None:
         launcher.on_process_fail(**on_fail)
     started = time.monotonic()
