@@ -44,6 +44,13 @@ class Beats:
         times = self.after(since)[:beats + 1]
         return statistics.median(b - a for a, b in itertools.pairwise(times))
 
+    async def mean_period_after(self, since: float, beats: int = 5, timeout: float = 20.0) -> float:
+        """The mean interval of ``beats`` heartbeats, from the second one after ``since`` (the
+        first may be the change's own message)."""
+        await until(lambda: len(self.after(since)) > beats + 1, timeout, f"{beats + 2} heartbeats")
+        times = self.after(since)[1:beats + 2]
+        return (times[-1] - times[0]) / beats
+
 
 def current(launcher: Launcher, name: str) -> Any:
     """What runs ``name`` now: its (current) process, or the in-process component."""
@@ -219,10 +226,12 @@ async def test_runtime_config_is_kept_across_a_respawn(peer, monkeypatch: pytest
 
 
 async def set_by_peer(peer: Any, name: str, **values: object) -> list[str]:
-    """Set parameters of ``name`` from a plain rclpy peer; what it printed (results, read-backs)."""
-    setter = peer("set_parameters.py", name, *(f"{key}={value}" for key, value in values.items()))
+    """Set parameters of ``name`` from a plain rclpy peer; what it printed (results, read-backs).
+    The peer is started, awaited and stopped off the loop (the heartbeats are timed on it)."""
+    setter = await asyncio.to_thread(peer, "set_parameters.py", name,
+                                     *(f"{key}={value}" for key, value in values.items()))
     await asyncio.to_thread(setter.wait_for_line, "done")
-    setter.stop()
+    await asyncio.to_thread(setter.stop)
     return setter.lines[1:-1]
 
 
@@ -257,7 +266,8 @@ async def test_rate_and_run_type_changes_take_effect_at_once(ros, peer, multipro
         assert first_beat < 0.3  # not the old 0.5 s grid
         assert await set_by_peer(peer, "tuned", status_rate=4.0) == [
             "status_rate successful=True reason=", "status_rate=4.0"]
-        assert 0.2 < await beats.period_after(time.monotonic(), beats=4) < 0.3  # set from a peer: 4 Hz
+        period = await beats.mean_period_after(time.monotonic())
+        assert 0.2 < period < 0.3, f"heartbeat period {period:.3f} s after status_rate 4 Hz from a peer"
 
         assert 0.07 < await step_period(time.monotonic()) < 0.15  # 10 Hz at launch
         changed = time.monotonic()
