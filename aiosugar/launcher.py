@@ -32,6 +32,7 @@ from .outcomes import EventRun
 from .processes import PROCESS_GIVEUP, ComponentProcesses
 from .respawn import RespawnPolicy
 from .ros import Bridge
+from .ros.executors import DEFAULT_EXECUTOR, ExecutorKind, check_executor_kind
 from .routing import MONITOR_NODE, Route, RoutingPlan, component_of, lifecycle_target, route
 from .topics import resolve_name
 from .traces import RemoteRuns
@@ -50,14 +51,18 @@ class Launcher:
     (concurrently, within ``activation_timeout`` seconds, default 60), and on exit shuts every
     component down and reaps every process. ``bringup()`` does the same, blocking until
     SIGINT/SIGTERM (uvloop when installed). ``config_file`` configures every component that has
-    none of its own (its section, over the common ``/**`` one)."""
+    none of its own (its section, over the common ``/**`` one). ``executor`` is the bridge executor
+    kind of the launcher and of every component process (``"waitset"``, ``"events"`` or
+    ``"single"``, see ``Bridge``); any other value raises ``ValueError`` here."""
 
     #: a component process given up on (see ``on_process_fail``): a ``ComponentStatus`` naming it
     PROCESS_GIVEUP = PROCESS_GIVEUP
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
-                 activation_timeout: float | None = None) -> None:
+                 activation_timeout: float | None = None, executor: ExecutorKind = DEFAULT_EXECUTOR) -> None:
         self.namespace = namespace
+        #: the executor kind of the launcher's bridge and of every component process's bridge
+        self.executor: ExecutorKind = check_executor_kind(executor)
         self.config_file = config_file
         if activation_timeout is not None and not is_positive_finite(activation_timeout):
             raise ValueError(f"activation_timeout must be a positive number of seconds, "
@@ -155,14 +160,14 @@ class Launcher:
         in_child = [component for component in self._components if component.node_name in self._in_child]
         specs = {component.node_name: spec.encode(spec.ProcessSpec(
                      component, routed[component.node_name], self.namespace,
-                     self._log_levels.get(component.node_name)))
+                     self._log_levels.get(component.node_name), self.executor))
                  for component in in_child}
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
                                              preload=tuple(sorted(modules)))
         self._processes.prepare()  # the fork server imports while the launcher starts its bridge
-        bridge = Bridge()
+        bridge = Bridge(executor=self.executor)
         try:
             await bridge.start()
         except BaseException:

@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
 
 async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
     from .ros import Bridge
+    from .ros.executors import check_executor_kind
 
     loop = asyncio.get_running_loop()
     stopped = asyncio.Event()
@@ -71,7 +72,7 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
     control = await _control.writer(control_fd)
     commands = await _control.reader(sys.stdin.fileno())
     component = process_spec.component
-    async with Bridge() as bridge:
+    async with Bridge(executor=check_executor_kind(process_spec.executor)) as bridge:
         node = await component.attach(bridge, process_spec.namespace, process_spec.routed)
         try:
             if process_spec.log_level:

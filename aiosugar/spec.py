@@ -38,6 +38,8 @@ class ProcessSpec:
     namespace: str = ""
     #: ``debug`` / ``info`` / ``warn`` / ``error`` / ``fatal``, or None for the defaults
     log_level: str | None = None
+    #: the executor kind of the child's bridge (see ``aiosugar.ros.executors``)
+    executor: str = "waitset"
 
 
 def encode(spec: ProcessSpec) -> bytes:

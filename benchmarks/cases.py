@@ -158,12 +158,15 @@ async def run_bridge(executor_kind: Any, job: Job) -> dict[str, Any]:
         return await asyncio.to_thread(job.run, lambda: node.publisher(TOPIC, Float64, QOS))
 
 
+#: raw rclpy executors (the floor)
 EXECUTORS = ("events", "single")
+#: bridge executor kinds (``aiosugar.ros.executors``), the default first
+BRIDGE_EXECUTORS = ("waitset", "events", "single")
 BRIDGE_LOOPS = ("asyncio", "uvloop")
 
 
 def _bridge_cases(where: Where) -> list[Case]:
-    return [Case("bridge", kind, where, loop) for kind in EXECUTORS for loop in BRIDGE_LOOPS]
+    return [Case("bridge", kind, where, loop) for kind in BRIDGE_EXECUTORS for loop in BRIDGE_LOOPS]
 
 
 def _all_cases() -> list[Case]:

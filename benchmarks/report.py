@@ -6,10 +6,10 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from benchmarks.cases import BRIDGE_LOOPS, CASES, EXECUTORS
+from benchmarks.cases import BRIDGE_EXECUTORS, BRIDGE_LOOPS, CASES
 
 Results = dict[str, dict[str, Any]]
-DEFAULT_CONFIG = ("events", "asyncio")
+DEFAULT_CONFIG = ("waitset", "asyncio")
 
 
 def _p50(results: Results, case_id: str) -> float | None:
@@ -54,7 +54,7 @@ def check_bars(rows: list[tuple[str, float | None, Callable[[float], bool]]]) ->
 def all_bars(results: Results) -> dict[str, Any]:
     """Bars of the default configuration and of the best one (most bars passed, then cross p50)."""
     configs = {(kind, loop): config_bars(results, kind, loop)
-               for kind in EXECUTORS for loop in BRIDGE_LOOPS}
+               for kind in BRIDGE_EXECUTORS for loop in BRIDGE_LOOPS}
 
     def rank(config: tuple[str, str]) -> tuple[int, float]:
         cross = _p50(results, f"bridge-{config[0]}-{config[1]}-cross")

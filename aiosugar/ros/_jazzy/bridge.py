@@ -13,7 +13,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..abc import RosBridge
 from ..errors import BridgeClosedError
-from .executor import ExecutorKind, ExecutorThread
+from ..executors import DEFAULT_EXECUTOR, ExecutorKind, check_executor_kind
+from .executor import ExecutorThread
 from .inbox import Inbox
 from .lifecycle import JazzyLifecycleNode
 from .node import JazzyNode
@@ -27,15 +28,18 @@ _KEEPER_NODE = "_aiosugar_bridge"
 class JazzyBridge(RosBridge):
     """Owns a private rclpy ``Context`` (so it embeds beside other rclpy users) and the thread.
 
-    ``executor`` picks what runs in the thread: ``"events"`` (rclpy's C++ EventsExecutor, the
-    default: the fastest in ``benchmarks/``) or ``"single"`` (``SingleThreadedExecutor``).
-    rclpy's signal handlers are not installed: the application owns SIGINT/SIGTERM.
+    ``executor`` picks what runs in the thread: ``"waitset"`` (the default: the thread owns one
+    rcl wait set, see ``waitset.py``; entities and peers that come and go cannot crash it),
+    ``"events"`` (rclpy's C++ EventsExecutor: known to crash the process with SIGSEGV on entity
+    churn in rclpy 7.1.6) or ``"single"`` (``SingleThreadedExecutor``); any other value raises
+    ``ValueError`` here. rclpy's signal handlers are not installed: the application owns
+    SIGINT/SIGTERM.
     """
 
-    def __init__(self, *, domain_id: int | None = None, executor: ExecutorKind = "events",
+    def __init__(self, *, domain_id: int | None = None, executor: ExecutorKind = DEFAULT_EXECUTOR,
                  args: list[str] | None = None, stop_timeout: float = 5.0) -> None:
         self._domain_id = domain_id
-        self._executor_kind: ExecutorKind = executor
+        self._executor_kind: ExecutorKind = check_executor_kind(executor)
         self._args = args
         self._stop_timeout = stop_timeout
         self._context: Context | None = None
@@ -43,6 +47,11 @@ class JazzyBridge(RosBridge):
         self._inbox: Inbox | None = None
         self._nodes: list[JazzyNode] = []
         self._keeper: Node | None = None
+
+    @property
+    def executor(self) -> ExecutorKind:
+        """The executor kind this bridge runs (``"waitset"``, ``"events"`` or ``"single"``)."""
+        return self._executor_kind
 
     @property
     def running(self) -> bool:

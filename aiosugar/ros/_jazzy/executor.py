@@ -6,30 +6,26 @@ import asyncio
 import contextlib
 import logging
 import threading
-from typing import Literal
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
 
 from ..._log import RateLimitedLog
+from ..executors import ExecutorKind, check_executor_kind
+from .waitset import WaitSetExecutor
 
 log = logging.getLogger("aiosugar.ros")
 _limited = RateLimitedLog(log)
 
-ExecutorKind = Literal["events", "single"]
-
-# ``spin()`` of EventsExecutor is broken in rclpy 7.1.6 (100 % CPU, no callbacks). A loop of
-# ``spin_once`` went back to Python after every callback, taking the GIL again just as the loop,
-# woken for the message, wanted it (post → the loop's drain: median 33 µs, 16 µs without, on a
-# 2-core VM). ``spin_until_future_complete`` stays in rclpy between callbacks until its future is
-# done or the timeout passes; ``stop`` completes the future, which ends the spin at once (``wake()``
-# does not end a spin of EventsExecutor in rclpy 7.1.6), and so does a context shut down. A spin
-# that times out costs a wake-up of the thread (~0.3 ms of CPU on this VM: 0.03 % of a core, in
-# every process, at one a second), so the timeout is an hour; ``timeout_sec=None`` is no
-# option: EventsExecutor 7.1.6 then holds the GIL and every other thread of the process stops.
+# "events" and "single" run ``spin_until_future_complete``: it stays in rclpy between callbacks
+# until its future is done or the timeout passes; ``stop`` completes the future, which ends the
+# spin at once (``wake()`` does not end a spin of EventsExecutor in rclpy 7.1.6; its ``spin()`` is
+# broken there: full CPU, no callbacks), and so does a context shut down. ``timeout_sec=None`` is
+# no option (EventsExecutor 7.1.6 then holds the GIL and every other thread stops), so a spin ends
+# after an hour and starts again. "waitset" runs ``WaitSetExecutor.serve`` until ``stop``.
 _SPIN_TIMEOUT_S = 3600.0
 _ERROR_BACKOFF_S = 0.01
 
@@ -37,17 +33,22 @@ _ERROR_BACKOFF_S = 0.01
 class ExecutorThread:
     """Runs an rclpy executor until stopped; callbacks it runs only post to the loop's Inbox.
 
-    An exception escaping a spin (a broken entity, a bug in rclpy) is logged and the thread keeps
-    serving the other entities.
+    ``kind``: ``"waitset"`` (:class:`WaitSetExecutor`, the thread owns one rcl wait set: entity
+    churn cannot crash it), ``"events"`` (rclpy's C++ EventsExecutor, which in rclpy 7.1.6 is known
+    to crash the process with SIGSEGV when entities or peers come and go) or ``"single"``
+    (``SingleThreadedExecutor``). An exception escaping a spin (a broken entity, a bug in rclpy) is
+    logged and the thread keeps serving the other entities.
     """
 
     def __init__(self, context: Context, kind: ExecutorKind, loop: asyncio.AbstractEventLoop) -> None:
-        if kind == "events":
+        check_executor_kind(kind)
+        self.executor: Executor
+        if kind == "waitset":
+            self.executor = WaitSetExecutor(context=context)
+        elif kind == "events":
             self.executor = EventsExecutor(context=context)
-        elif kind == "single":
-            self.executor = SingleThreadedExecutor(context=context)
         else:
-            raise ValueError(f"executor must be 'events' or 'single', not {kind!r}")
+            self.executor = SingleThreadedExecutor(context=context)
         self._context = context
         self._loop = loop
         self._stopping = threading.Event()
@@ -69,7 +70,10 @@ class ExecutorThread:
     async def stop(self, timeout: float) -> None:
         """Stop spinning and join the thread without blocking the loop."""
         self._stopping.set()  # before completing the future: a spin that starts after sees it set
-        self._spin_until.set_result(None)
+        if isinstance(self.executor, WaitSetExecutor):
+            self.executor.stop()
+        else:
+            self._spin_until.set_result(None)
         try:
             await asyncio.wait_for(asyncio.shield(self._stopped), timeout)
         except TimeoutError:
@@ -85,7 +89,10 @@ class ExecutorThread:
                 if self._stopping.is_set() or not self._context.ok():
                     break
                 try:
-                    self.executor.spin_until_future_complete(until, timeout_sec=_SPIN_TIMEOUT_S)
+                    if isinstance(self.executor, WaitSetExecutor):
+                        self.executor.serve()
+                    else:
+                        self.executor.spin_until_future_complete(until, timeout_sec=_SPIN_TIMEOUT_S)
                 except ExternalShutdownException:
                     break
                 except Exception as exc:
@@ -95,5 +102,7 @@ class ExecutorThread:
                                  "running", exc, exc_info=exc)
                     self._stopping.wait(_ERROR_BACKOFF_S)  # a persistent fault must not spin hot
         finally:
+            if isinstance(self.executor, WaitSetExecutor):
+                self.executor.shutdown(timeout_sec=0)  # its guard condition goes before the context
             with contextlib.suppress(RuntimeError):  # a closed loop has nobody waiting
                 self._loop.call_soon_threadsafe(self._stopped.set_result, None)
