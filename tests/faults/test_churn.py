@@ -172,7 +172,10 @@ async def test_cycles_of_servers_and_topics_appearing_and_dying_crash_nothing_an
                                                 str(CYCLE_S))
                 await asyncio.to_thread(churn.wait_for_line, "done", 120)
                 assert churn.lines[-2].startswith(f"cycle {first + PER_SEGMENT - 1} ")
-                await asyncio.sleep(0.3)  # calls and goals reach the last servers, then they die uncleanly
+                # the last servers answer (discovered, unlike most of the 0.1 s ones), then die uncleanly
+                answered = tally.counts["fast call answered"], tally.counts["quick goal answered"]
+                await until(lambda a=answered: tally.counts["fast call answered"] > a[0]
+                            and tally.counts["quick goal answered"] > a[1], 20, "answers of the last servers")
                 peer_files.update(_shm.files_of(churn.proc.pid))
                 churn.proc.kill()
                 assert await asyncio.to_thread(churn.proc.wait, 10) == -signal.SIGKILL
