@@ -184,6 +184,8 @@ class _Entities:
         self._timer_by = {timer.handle.pointer: timer for timer in self._timers}
         #: the executor's own guard (first; no callback) only wakes the wait
         self._guard_by = {gc.handle.pointer: gc for gc in self._guards}
+        #: the rcl pointers of every plain (non-waitable) entity
+        self._plain = {*self._sub_by, *self._client_by, *self._service_by, *self._timer_by, *self._guard_by}
 
     def fill(self) -> None:
         """Put every held entity in the wait set (``rcl_wait`` clears those that were not ready)."""
@@ -224,13 +226,10 @@ class _Entities:
         guards = ws.get_ready_entities("guard_condition")
         # Ready entities that are none of the plain ones belong to a waitable (action clients and
         # servers, QoS event handlers): only then are the waitables asked.
-        is_ready = ws.is_ready
-        for_waitables = (any(is_ready("event", index) for index in self._event_indices)
-                         or any(pointer not in self._sub_by for pointer in subs)
-                         or any(pointer not in self._client_by for pointer in clients)
-                         or any(pointer not in self._service_by for pointer in services)
-                         or any(pointer not in self._timer_by for pointer in timers)
-                         or any(pointer not in self._guard_by for pointer in guards))
+        is_ready, plain = ws.is_ready, self._plain
+        ready = (subs, clients, services, timers, guards)
+        for_waitables = (not all(map(plain.issuperset, ready))
+                         or any(is_ready("event", index) for index in self._event_indices))
         ready_waitables = [w for w in self._waitables if self._is_ready(w, ws)] if for_waitables else []
         self.fill()
         for pointer in timers:
