@@ -43,6 +43,8 @@ class ProcessSpec:
     #: the component's current configuration (``config_state``) when it differs from the one it
     #: was declared with: a respawn carries the configuration its predecessor last reported
     config: str | None = None
+    #: the executor kind of the child's bridge (see ``aiosugar.ros.executors``)
+    executor: str = "waitset"
 
 
 def config_state(component: Any) -> str:
