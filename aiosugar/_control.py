@@ -1,9 +1,16 @@
 """The control channel between the launcher and a component process: JSON lines over pipes.
 
 Launcher → child (the child's stdin, after the spec): ``{"id": n, "op": "start" | "stop" |
-"restart", "kwargs": {...}}``; end of stdin means "shut down and exit". Child → launcher (the
-control pipe): ``{"state": label}`` after attaching and after every lifecycle transition, and
-``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per command.
+"restart" | "execute", "kwargs": {...}}`` (``execute``: ``name`` and ``kwargs_json`` of an
+``execute_method`` request); end of stdin means "shut down and exit". Child → launcher (the
+control pipe): ``{"state": label}`` after attaching and after every lifecycle transition,
+``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per command, ``{"beat": 1}``
+at every status heartbeat, and ``{"run": {...}}`` per completed run of a routed event (see
+``aiosugar.traces``).
+
+Both pipes are private to the process instance the launcher spawned: liveness, ``execute`` and
+the runs ``wait_for`` returns come from that instance only, never from another process on the
+ROS graph. A line is at most ``LINE_LIMIT`` bytes: the sender refuses (or replaces) a longer one.
 """
 
 from __future__ import annotations
@@ -15,9 +22,11 @@ from collections.abc import Mapping
 from typing import Any
 
 #: commands a component process accepts (the component's lifecycle actions)
-OPS = frozenset({"start", "stop", "restart"})
+OPS = frozenset({"start", "stop", "restart", "execute"})
 #: a control line longer than this is a protocol error, not a message
-_LINE_LIMIT = 1 << 20
+LINE_LIMIT = 1 << 20
+#: the heartbeat line
+BEAT = b'{"beat": 1}\n'
 
 
 def line(message: dict[str, Any]) -> bytes:
@@ -47,7 +56,7 @@ def settle(pending: Mapping[Any, asyncio.Future[Any]], key: Any, message: dict[s
 async def reader(fd: int) -> asyncio.StreamReader:
     """A stream reader over pipe ``fd`` (owned from now on)."""
     loop = asyncio.get_running_loop()
-    stream = asyncio.StreamReader(limit=_LINE_LIMIT)
+    stream = asyncio.StreamReader(limit=LINE_LIMIT)
     await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(stream), os.fdopen(fd, "rb", 0))
     return stream
 

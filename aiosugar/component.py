@@ -14,7 +14,7 @@ import functools
 import inspect
 import logging
 import re
-from collections.abc import AsyncIterator, Iterable
+from collections.abc import AsyncIterator, Callable, Iterable
 from typing import Any
 
 import anyio
@@ -111,6 +111,8 @@ class BaseComponent:
         self._routed: list[tuple[Event, list[Action]]] = []
         self._engine: EventEngine | None = None
         self._runs = RunWaiters()  # outlives the engine: wait_for works while inactive too
+        #: called with every completed run of its events, on the loop (its process reports them)
+        self.run_listeners: list[Callable[[EventRun], None]] = []
         self._subscriptions: list[Subscription] = []
         self._timer: LoopTimer | None = None
         self._executed_once = False
@@ -300,6 +302,11 @@ class BaseComponent:
         """A run of one of its events: waiters get it; an action that failed is an algorithm
         failure of this component, named after the action (its fallbacks can take over)."""
         self._runs.resolve(run)
+        for listener in self.run_listeners:
+            try:
+                listener(run)
+            except Exception:  # a listener must not keep the run from the others
+                log.exception("%s: a run listener failed", self.node_name)
         failed = next((outcome for outcome in run.outcomes if outcome.error is not None), None)
         if failed is not None:
             error = failed.error

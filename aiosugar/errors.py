@@ -17,3 +17,12 @@ class RemoteActionError(RuntimeError):
 
 class ProcessExitedError(RuntimeError):
     """A component's process ended while the launcher still needed it."""
+
+
+class NameConflictError(RuntimeError):
+    """Nodes of the names a launcher would create already run in its ROS domain (``names``: their
+    fully qualified names): two systems with the same names answer for each other."""
+
+    def __init__(self, message: str, names: list[str]) -> None:
+        super().__init__(message)
+        self.names = names

@@ -25,7 +25,7 @@ from ._numbers import is_positive_finite
 from .action import Action
 from .actions import ShutdownAction
 from .component import BaseComponent
-from .errors import EngineStoppedError, ProcessExitedError
+from .errors import EngineStoppedError, NameConflictError, ProcessExitedError
 from .events import Event
 from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
@@ -42,6 +42,12 @@ log = logging.getLogger("aiosugar.launcher")
 PROCESS_GRACE_S = 10.0
 #: seconds a first call to a new process waits before it is sent again
 _PING_TIMEOUT_S = 0.25
+#: seconds the bringup listens to the ROS graph for nodes of the launcher's names before it
+#: starts anything (from its bridge's start; the fork server starts meanwhile). An existing node
+#: is seen within ~0.4 s on loopback, default discovery too, unless a discovery reply is lost
+NAME_CHECK_S = 1.0
+#: seconds a node of a conflicting name gets to answer its parameter services
+NAME_PROBE_S = 1.0
 
 
 class Launcher:
@@ -165,12 +171,14 @@ class Launcher:
         bridge = Bridge()
         try:
             await bridge.start()
+            discovering_since = asyncio.get_running_loop().time()
         except BaseException:
             self._processes, processes = ComponentProcesses({}), self._processes
             await processes.aclose(PROCESS_GRACE_S)
             raise
         self._bridge = bridge
         try:
+            await self._check_names(bridge, discovering_since)
             self._monitor = Monitor(bridge, self._bound(plan), self.namespace)
             self._watch_remote_runs(routed)
             self._processes.supervise(self._monitor.node, self.namespace)
@@ -192,6 +200,48 @@ class Launcher:
             await self.__aexit__(None, None, None)
             raise
         return self
+
+    def node_names(self) -> list[str]:
+        """The fully qualified names of the nodes this launcher creates: its components' and
+        its Monitor's."""
+        prefix = f"/{self.namespace.strip('/')}" if self.namespace.strip("/") else ""
+        return [f"{prefix}/{name}" for name in (*(c.node_name for c in self._components), MONITOR_NODE)]
+
+    async def _check_names(self, bridge: Bridge, since: float) -> None:
+        """Refuse (``NameConflictError``) to start when nodes of this launcher's names already
+        run in the domain: listens to the graph until ``NAME_CHECK_S`` s after the bridge
+        started (loop time ``since``: its participant discovers from then on), then asks each node of
+        such a name to answer on its parameter services within ``NAME_PROBE_S`` s. Not
+        guaranteed: a system starting at the same moment, or one whose discovery takes longer,
+        may not be seen (its processes still never answer for this launcher's: see
+        ``aiosugar._control``); a listed node that does not answer, or serves no parameter
+        services, is taken for the leftover of a process that ended without leaving the graph."""
+        ours = self.node_names()
+        probe = bridge.create_node(f"_aiosugar_name_check_{os.getpid()}")
+        try:
+            # discovery of the participants already running (no graph event tells it is complete)
+            await asyncio.sleep(max(0.0, since + NAME_CHECK_S - asyncio.get_running_loop().time()))
+            seen = set(probe.node_names())
+            taken = [name for name in ours if name in seen]
+            answers = await asyncio.gather(*(probe.node_answers(name, NAME_PROBE_S) for name in taken))
+            if any(answers):  # another system runs: the names not discovered yet may be its too
+                rest = [name for name in ours if name not in taken]
+                taken += rest
+                answers += await asyncio.gather(*(probe.node_answers(name, NAME_PROBE_S, discover=True)
+                                                  for name in rest))
+        finally:
+            probe.destroy()
+        live = [name for name in ours if name in taken and answers[taken.index(name)]]
+        gone = [name for name, answer in zip(taken, answers, strict=True) if answer is False]
+        if gone:
+            log.info("nodes %s are listed in the ROS graph but do not answer: taken for processes that "
+                     "ended (they leave the graph when their discovery lease ends)", ", ".join(gone))
+        if live:
+            domain = os.environ.get("ROS_DOMAIN_ID", "0")
+            raise NameConflictError(
+                f"nodes named {', '.join(live)} already run in ROS domain {domain}: another system with "
+                f"the same names would answer for this one's; give this launcher a namespace of its own "
+                f"(Launcher(namespace='...')) or run it in another ROS domain", live)
 
     def _component_routes(self, plan: RoutingPlan) -> dict[str, list[tuple[Event, list[Action]]]]:
         """Per component, the events it watches: its topic events and its side of each bridge."""
@@ -224,16 +274,17 @@ class Launcher:
                       kwargs=action.kwargs, timeout=action.timeout, name=action.name)
 
     def _watch_remote_runs(self, routed: dict[str, list[tuple[Event, list[Action]]]]) -> None:
-        """Trace subscriptions and ``execute_method`` clients for each process, made before it
-        starts: Fast DDS drops a response to a client the server has not discovered yet."""
+        """Per process: where its run reports go (they come over its control pipe), and the
+        ``execute_method`` client of the readiness ping, made before it starts (Fast DDS drops a
+        response to a client the server has not discovered yet)."""
         assert self._monitor is not None
         for name in self._processes:
             service = resolve_name(f"{name}/execute_method", self.namespace or "/", name)
             self._execute_clients[name] = self._monitor.node.client(ExecuteMethod, service)
             if routed[name]:
-                topic = resolve_name("~/action_trace", self.namespace or "/", name)
                 events = {event.id: (event, len(actions)) for event, actions in routed[name]}
-                self._remote_runs[name] = RemoteRuns(self._monitor.node, topic, events)
+                self._remote_runs[name] = runs = RemoteRuns(events)
+                self._processes.on_runs(name, runs.feed)
 
     async def _all_answering(self) -> None:
         try:
@@ -387,7 +438,7 @@ class Launcher:
         assert self._monitor is not None
         request = execute_method.request_for(action)
         process = self._processes[name]
-        call = asyncio.ensure_future(self._call_when_answering(process, request, timeout))
+        call = asyncio.ensure_future(self._call_when_attached(process, request, timeout))
         exited = asyncio.ensure_future(process.exited())
         try:
             await asyncio.wait({call, exited}, return_when=asyncio.FIRST_COMPLETED)
@@ -398,12 +449,21 @@ class Launcher:
             raise ProcessExitedError(f"component '{name}' exited while running '{action.name}'")
         return execute_method.result_of(call.result(), name, request.name)
 
-    async def _call_when_answering(self, process: Any, request: ExecuteMethod.Request,
-                                   timeout: float | None) -> ExecuteMethod.Response:
-        """Send ``request`` once the process has answered a ping (see ``_answering``)."""
-        assert self._monitor is not None
-        await process.answering.wait()  # raced with the process's exit by the caller
-        return await self._monitor.node.call(self._execute_clients[process.name], request, timeout=timeout)
+    async def _call_when_attached(self, process: Any, request: ExecuteMethod.Request,
+                                  timeout: float | None) -> ExecuteMethod.Response:
+        """Run ``request`` in ``process`` over its control channel, once its component is
+        attached: only the process instance this launcher spawned can answer it (another node of
+        the same name on the ROS graph never does)."""
+        await process.attached()  # raced with the process's exit by the caller
+        try:
+            async with asyncio.timeout(timeout):
+                reply = await process.execute(request.name, request.kwargs_json)
+        except TimeoutError:
+            raise TimeoutError(f"component '{process.name}' did not answer '{request.name}' within "
+                               f"{timeout} s") from None
+        return ExecuteMethod.Response(success=bool(reply.get("success")),
+                                      error_msg=str(reply.get("error_msg", "")),
+                                      response_json=str(reply.get("response_json", "")))
 
     def bringup(self) -> None:
         """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the

@@ -1,45 +1,33 @@
 """Liveness: a component process that stops answering (hung, stopped) is found within a deadline.
 
 Every component publishes its health status as a heartbeat (``config.status_rate``, 1 Hz by
-default) for as long as its process serves. The launcher watches the status topic of each
-component process: when nothing arrived for ``deadline`` seconds while the process runs, the
-component is declared unresponsive (``on_silent(name)``). A deadline check is one loop timer per
-component, moved forward lazily: a message only records its arrival time.
+default) for as long as its process serves, and a component process reports each heartbeat to
+its launcher over its private control pipe. The launcher counts those reports only (``beat``):
+another process publishing on the component's ``<name>/status`` topic (a second system with the
+same names, a forged peer) never keeps a stopped process alive. When nothing arrived for
+``deadline`` seconds while the process runs, the component is declared unresponsive
+(``on_silent(name)``). A deadline check is one loop timer per component, moved forward lazily:
+a heartbeat only records its arrival time.
 """
 
 from __future__ import annotations
 
 import asyncio
-import functools
 from collections.abc import Callable
-from typing import Any
-
-from aiosugar_interfaces.msg import ComponentStatus
-
-from .ros.abc import RosNode, Subscription
-from .topics import resolve_name
 
 
 class Liveness:
-    """Watches the heartbeats of component processes on ``node``."""
+    """Watches the heartbeats of component processes (fed to ``beat``)."""
 
-    def __init__(self, node: RosNode, namespace: str, deadline: float,
-                 on_silent: Callable[[str], None]) -> None:
+    def __init__(self, deadline: float, on_silent: Callable[[str], None]) -> None:
         self.deadline = deadline
-        self._node = node
-        self._namespace = namespace or "/"
         self._on_silent = on_silent
         self._loop = asyncio.get_running_loop()
         self._last: dict[str, float] = {}
         self._timers: dict[str, asyncio.TimerHandle] = {}
-        self._subscriptions: dict[str, Subscription] = {}
 
     def watch(self, name: str) -> None:
         """Expect heartbeats from ``name`` from now on (its process just attached)."""
-        if name not in self._subscriptions:
-            topic = resolve_name(f"{name}/status", self._namespace, name)
-            self._subscriptions[name] = self._node.subscribe(topic, ComponentStatus, 10,
-                                                             handler=functools.partial(self._beat, name))
         self._last[name] = self._loop.time()
         self._arm(name, self._last[name] + self.deadline)
 
@@ -53,11 +41,9 @@ class Liveness:
     def close(self) -> None:
         for name in list(self._timers):
             self.unwatch(name)
-        for subscription in self._subscriptions.values():
-            subscription.close()
-        self._subscriptions.clear()
 
-    def _beat(self, name: str, _msg: Any) -> None:
+    def beat(self, name: str) -> None:
+        """A heartbeat of ``name``'s current process (ignored when it is not watched)."""
         if name in self._last:
             self._last[name] = self._loop.time()
 

@@ -20,7 +20,9 @@ import sys
 import threading
 from typing import Any
 
-from . import _control, spec
+from aiosugar_interfaces.srv import ExecuteMethod
+
+from . import _control, spec, traces
 from ._log import LOG_LEVELS, set_node_log_level
 
 log = logging.getLogger("aiosugar.process")
@@ -77,6 +79,10 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
             if process_spec.log_level:
                 set_node_log_level(node, process_spec.log_level)
             node.state_listeners.append(lambda label: control.write(_control.line({"state": label})))
+            component.health_status.add_heartbeat_listener(lambda: control.write(_control.BEAT))
+            routed = {event.id for event, _ in process_spec.routed}
+            component.run_listeners.append(
+                lambda run: control.write(traces.run_line(run)) if run.event.id in routed else None)
             control.write(_control.line({"state": component.lifecycle_state, "pid": os.getpid()}))
             running: set[asyncio.Task[None]] = set()
             reading = asyncio.ensure_future(_read_commands(commands, component, control, running))
@@ -120,11 +126,25 @@ async def _run_command(request: dict[str, Any], component: Any, control: asyncio
     try:
         if op not in _control.OPS:
             raise ValueError(f"unknown command {op!r} (known: {', '.join(sorted(_control.OPS))})")
-        reply["result"] = await getattr(component, op)(**request.get("kwargs", {}))
+        kwargs = request.get("kwargs", {})
+        if op == "execute":  # the launcher's execute(): the execute_method service's handler
+            response = await component._execute_method(ExecuteMethod.Request(
+                name=str(kwargs.get("name", "")), kwargs_json=str(kwargs.get("kwargs_json", ""))))
+            reply["result"] = {"success": response.success, "error_msg": response.error_msg,
+                               "response_json": response.response_json}
+        else:
+            reply["result"] = await getattr(component, op)(**kwargs)
     except Exception as exc:
         log.exception("command %r failed", op)
         reply["error"] = f"{type(exc).__name__}: {exc}"
-    control.write(_control.line(reply))
+    encoded = _control.line(reply)
+    if len(encoded) > _control.LINE_LIMIT:
+        log.error("the reply to command %r is %d bytes, more than the control channel takes", op,
+                  len(encoded))
+        encoded = _control.line({"reply": request.get("id"),
+                                 "error": f"its reply ({len(encoded)} bytes) is larger than the control "
+                                          f"channel's limit of {_control.LINE_LIMIT} bytes"})
+    control.write(encoded)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,9 @@ Without a ``RespawnPolicy`` a process that dies stays dead (logged; its commands
 ``ProcessExitedError``). With one (``Launcher.on_process_fail``), a process that exits non-zero
 or is killed is spawned again, configured and activated again if it was active, with its routed
 events (they travel in its spec); a process whose heartbeat stops for ``liveness_timeout``
-seconds (hung, SIGSTOPped) is killed and handled the same way. A process given up on is reported
-on ``PROCESS_GIVEUP``.
+seconds (hung, SIGSTOPped) is killed and handled the same way; heartbeats and run reports come
+over each process's private control pipe, from the current process instance only. A process
+given up on is reported on ``PROCESS_GIVEUP``.
 """
 
 from __future__ import annotations
@@ -60,6 +61,9 @@ class ComponentProcesses:
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
+        self._run_sinks: dict[str, Callable[[dict[str, Any]], None]] = {}
+        #: heartbeats and run reports that came from a replaced process, ignored
+        self.stale_reports = 0
         #: kills, reaps and port snapshots under way (awaited on close)
         self._background: set[asyncio.Task[None]] = set()
         #: shared-memory files of killed processes that live participants still mapped
@@ -72,7 +76,31 @@ class ComponentProcesses:
 
     def _process(self, name: str, spec: bytes) -> ComponentProcess:
         launch = None if self._forkserver is None else functools.partial(self._forkserver.spawn, name)
-        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch)
+        return ComponentProcess(name, spec, on_exit=self._exited, launch=launch, on_beat=self._beat,
+                                on_run=self._run)
+
+    def on_runs(self, name: str, sink: Callable[[dict[str, Any]], None]) -> None:
+        """Hand the run reports of ``name``'s processes (current and respawned) to ``sink``."""
+        self._run_sinks[name] = sink
+
+    def _current(self, process: ComponentProcess) -> bool:
+        """Whether ``process`` is its component's current process (a replaced one's last
+        reports are ignored, counted in ``stale_reports``)."""
+        if self._processes.get(process.name) is process:
+            return True
+        self.stale_reports += 1
+        log.debug("component '%s': a report of its replaced process (pid %s) ignored", process.name,
+                  process.pid)
+        return False
+
+    def _beat(self, process: ComponentProcess) -> None:
+        if self._liveness is not None and self._current(process):
+            self._liveness.beat(process.name)
+
+    def _run(self, process: ComponentProcess, report: dict[str, Any]) -> None:
+        sink = self._run_sinks.get(process.name)
+        if sink is not None and self._current(process):
+            sink(report)
 
     @property
     def respawns(self) -> bool:
@@ -98,7 +126,7 @@ class ComponentProcesses:
             self._respawner = Respawner(self._policy, self._respawn, self._give_up)
             self._giveup = node.publisher(PROCESS_GIVEUP.name, PROCESS_GIVEUP.ros_msg_type, 10)
         if self._liveness_timeout is not None:
-            self._liveness = Liveness(node, namespace, self._liveness_timeout, self._silent)
+            self._liveness = Liveness(self._liveness_timeout, self._silent)
 
     async def spawn(self, name: str) -> None:
         """Start ``name``'s process; return once its component is attached."""

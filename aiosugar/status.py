@@ -1,8 +1,9 @@
 """A component's health (Sugarcoat's ``Status``), published where ROS tools and events see it.
 
 The component publishes it on ``<name>/status`` (``aiosugar_interfaces/msg/ComponentStatus``) at
-once when it changes and as a heartbeat every ``1/config.status_rate`` s while attached (the
-Launcher's liveness check reads the heartbeat), and mirrors it on ``/diagnostics``
+once when it changes and as a heartbeat every ``1/config.status_rate`` s while attached (a
+component process also reports each heartbeat to its launcher over its private control pipe:
+that, not the ROS topic, is what the launcher's liveness check reads), and mirrors it on ``/diagnostics``
 (``diagnostic_msgs/DiagnosticArray``: healthy is OK, an algorithm failure WARN, the rest ERROR).
 Each setter replaces the previous state: the sources of a failure are cleared on recovery.
 """
@@ -36,9 +37,23 @@ class Status:
     def __init__(self, component: str, on_change: Callable[[ComponentStatus], None] | None = None) -> None:
         self.component = component
         self._listeners: tuple[Callable[[ComponentStatus], None], ...] = ()
+        self._beat_listeners: tuple[Callable[[], None], ...] = ()
         if on_change is not None:
             self.add_listener(on_change)
         self.msg = ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, msg=_MESSAGES[0])
+
+    def add_heartbeat_listener(self, listener: Callable[[], None]) -> None:
+        """Call ``listener()`` at every heartbeat of the component's publisher, on the loop (a
+        component process reports its liveness to its launcher this way)."""
+        self._beat_listeners = (*self._beat_listeners, listener)
+
+    def heartbeat(self) -> None:
+        """One heartbeat (the ``StatusPublisher`` calls it on its timer, on the loop)."""
+        for listener in self._beat_listeners:
+            try:
+                listener()
+            except Exception:  # one listener must not keep the beat from the others
+                log.exception("%s: a heartbeat listener failed", self.component)
 
     def add_listener(self, listener: Callable[[ComponentStatus], None]) -> None:
         self._listeners = (*self._listeners, listener)
@@ -109,10 +124,16 @@ class StatusPublisher:
         self._publisher = node.publisher(f"{status.component}/status", ComponentStatus, 10)
         self._diagnostics = node.publisher(DIAGNOSTICS_TOPIC, DiagnosticArray, 10)
         status.add_listener(self._on_change)
-        self._heartbeat = node.timer(1.0 / rate, self.publish)
+        self._heartbeat = node.timer(1.0 / rate, self._beat)
 
     def _on_change(self, _msg: ComponentStatus) -> None:
         self.publish()
+
+    def _beat(self) -> None:
+        try:
+            self.publish()
+        finally:  # the process is alive even when its ROS side fails
+            self._status.heartbeat()
 
     def publish(self) -> None:
         self._publisher.publish(self._status.msg)

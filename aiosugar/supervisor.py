@@ -4,7 +4,9 @@ The child runs ``aiosugar.process`` in a session of its own (a Ctrl-C in the lau
 reaches the launcher only, which then shuts the children down in order), forked from the
 launcher's template process (``aiosugar.forking``) or started from scratch (``exec_process``). Its lifecycle
 state is pushed by the child over the control pipe, so ``lifecycle_state`` is always current
-without a ROS round trip; ``start``/``stop``/``restart`` are commands on that channel. Closing
+without a ROS round trip; ``start``/``stop``/``restart`` and ``execute`` are commands on that
+channel, and its heartbeats and run reports arrive on it: the pipes belong to this process
+instance alone, so no other process on the ROS graph can answer for it or keep it alive. Closing
 its stdin asks it to shut down; the launcher dying closes it too, so no child outlives it.
 """
 
@@ -56,15 +58,20 @@ class ComponentProcess:
 
     def __init__(self, name: str, spec: bytes, output: TextIO | None = None,
                  on_exit: Callable[[ComponentProcess], None] | None = None,
-                 launch: Launch | None = None) -> None:
+                 launch: Launch | None = None,
+                 on_beat: Callable[[ComponentProcess], None] | None = None,
+                 on_run: Callable[[ComponentProcess, dict[str, Any]], None] | None = None) -> None:
         """``launch`` starts the OS process (``exec_process`` by default; a ``ForkServer``'s
-        ``spawn`` forks it from a template)."""
+        ``spawn`` forks it from a template). ``on_beat`` and ``on_run`` are called (on the loop)
+        with each heartbeat and each run report of this process's control pipe."""
         self.name = name
         self.spec = spec
         self._launch = launch or exec_process
         self._output = output
         #: called (on the loop) when the process ends without having been asked to
         self.on_exit = on_exit
+        self._on_beat = on_beat
+        self._on_run = on_run
         #: the last lifecycle state the child reported before it ended
         self.last_state = "spawning"
         #: set once it answered on execute_method (the launcher's ping): calls wait for it
@@ -131,15 +138,32 @@ class ComponentProcess:
     async def restart(self, wait_time: float | None = None) -> bool:
         return bool(await self._command("restart", wait_time=wait_time))
 
+    async def attached(self) -> None:
+        """Until its component is attached (its process reported it on the control pipe)."""
+        await self._attached.wait()
+
+    async def execute(self, name: str, kwargs_json: str) -> dict[str, Any]:
+        """Run an ``execute_method`` request in this process, over its control channel (only
+        this process can answer it): the response's ``success``, ``error_msg`` and
+        ``response_json``. ``ValueError`` when the request is larger than the channel takes."""
+        reply = await self._command("execute", name=name, kwargs_json=kwargs_json)
+        if not isinstance(reply, dict):
+            raise RuntimeError(f"component '{self.name}': malformed execute reply {str(reply)[:200]!r}")
+        return reply
+
     async def _command(self, op: str, **kwargs: Any) -> Any:
         if self._proc is None or self.returncode is not None or self._closing:
             raise ProcessExitedError(f"component '{self.name}' has no running process ({op} refused)")
+        encoded = _control.line({"id": self._next_id + 1, "op": op, "kwargs": kwargs})
+        if len(encoded) > _control.LINE_LIMIT:
+            raise ValueError(f"component '{self.name}': the {op} command is {len(encoded)} bytes, more than "
+                             f"the control channel's limit of {_control.LINE_LIMIT} bytes")
         self._next_id += 1
         command_id = self._next_id
         future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
         self._pending[command_id] = future
         assert self._proc.stdin is not None
-        self._proc.stdin.write(_control.line({"id": command_id, "op": op, "kwargs": kwargs}))
+        self._proc.stdin.write(encoded)
         try:
             return await future
         finally:
@@ -194,7 +218,15 @@ class ComponentProcess:
             except ValueError as exc:
                 log.error("component '%s': unreadable control line %r: %s", self.name, raw[:200], exc)
                 continue
-            if "state" in message:
+            if "beat" in message or "run" in message:
+                try:
+                    if "beat" in message and self._on_beat is not None:
+                        self._on_beat(self)
+                    elif "run" in message and self._on_run is not None:
+                        self._on_run(self, message["run"])
+                except Exception:  # the reader must outlive any report
+                    log.exception("component '%s': handling its control report failed", self.name)
+            elif "state" in message:
                 self._state = self.last_state = str(message["state"])
                 self._attached.set()
             elif "reply" in message:

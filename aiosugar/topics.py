@@ -118,8 +118,9 @@ class Topic:
 
 
 def resolve_name(name: str, namespace: str = "/", node: str = "aiosugar") -> str:
-    """A topic name fully resolved (ROS rules) for node ``node`` in ``namespace``."""
-    return expand_topic_name(name, node, namespace or "/")
+    """A topic name fully resolved (ROS rules) for node ``node`` in ``namespace`` (a relative
+    namespace, such as ``robot2``, is taken from the root, as a node takes it)."""
+    return expand_topic_name(name, node, "/" + namespace.strip("/"))
 
 
 def qos_to_dict(qos: QoSProfile) -> dict[str, int]:

@@ -122,6 +122,20 @@ class RosNode(ABC):
     def timer(self, period: float, callback: Callable[[], Awaitable[None] | None]) -> Timer: ...
 
     @abstractmethod
+    def node_names(self) -> list[str]:
+        """Fully qualified names of the nodes in the ROS graph as this process has discovered it
+        so far (its own included; a name once per node that bears it). Discovery takes time: a
+        node of another process may not be listed yet."""
+
+    @abstractmethod
+    async def node_answers(self, fully_qualified_name: str, timeout: float, *,
+                           discover: bool = False) -> bool | None:
+        """Whether a node of that name answers a request on its parameter services within
+        ``timeout`` s: True; False when none answered (a process that ended without leaving the
+        graph is listed until its discovery lease ends); None when none is known to serve them
+        (at once; with ``discover``, after waiting ``timeout`` s for one to be discovered)."""
+
+    @abstractmethod
     def destroy(self) -> None: ...
 
 

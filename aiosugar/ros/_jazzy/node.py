@@ -12,6 +12,7 @@ from rclpy.qos import QoSProfile, qos_profile_services_default
 from rclpy.type_support import check_is_valid_srv_type
 
 from ..abc import GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
+from ..errors import ServiceUnavailableError
 from ..timers import LoopTimer
 from ..types import resolve_type
 from . import services
@@ -113,6 +114,28 @@ class JazzyNode(RosNode):
         timer = LoopTimer(period, callback, name=f"timer of {self.fully_qualified_name}")
         self._timers = [*(t for t in self._timers if t.active), timer]  # forget cancelled ones
         return timer
+
+    def node_names(self) -> list[str]:
+        return self.rcl.get_fully_qualified_node_names()
+
+    async def node_answers(self, fully_qualified_name: str, timeout: float, *,
+                           discover: bool = False) -> bool | None:
+        from rcl_interfaces.srv import ListParameters
+
+        service = f"{fully_qualified_name.rstrip('/')}/list_parameters"
+        served = any(name == service for name, _ in self.rcl.get_service_names_and_types())
+        if not served and not discover:
+            return None
+        client = self.rcl.create_client(ListParameters, service)
+        try:
+            await services.call(client, ListParameters.Request(depth=1), self._inbox, timeout)
+        except ServiceUnavailableError:
+            return None
+        except TimeoutError:
+            return False
+        finally:
+            self.rcl.destroy_client(client)
+        return True
 
     def destroy(self) -> None:
         for sub in list(self._subscriptions):
