@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from .config import ComponentConfig
     from .decorators import component_action, component_fallback
     from .engine import EventEngine
-    from .errors import EngineStoppedError, ProcessExitedError, RemoteActionError
+    from .errors import EngineStoppedError, NameConflictError, ProcessExitedError, RemoteActionError
     from .events import Event
     from .fallbacks import ComponentFallbacks, Fallback
     from .launcher import Launcher
@@ -46,6 +46,7 @@ _EXPORTS = {
     "MissingTriggerData": ".action",
     "Monitor": ".monitor",
     "MsgPath": ".conditions",
+    "NameConflictError": ".errors",
     "ProcessExitedError": ".errors",
     "RemoteActionError": ".errors",
     "SilentFor": ".conditions",
@@ -75,6 +76,7 @@ __all__ = [
     "MissingTriggerData",
     "Monitor",
     "MsgPath",
+    "NameConflictError",
     "ProcessExitedError",
     "RemoteActionError",
     "SilentFor",

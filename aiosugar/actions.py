@@ -172,21 +172,33 @@ def _component_name(component: Any, where: str) -> str:
     return str(component.node_name)
 
 
+class ComponentMethodAction(SystemAction):
+    """A system action calling a component's method through its ``execute_method`` service;
+    ``component`` and ``request`` say which, so a launcher runs it in a component process of its
+    own over that process's private control channel instead (see ``Launcher.execute``)."""
+
+    def __init__(self, component: str, request: ExecuteMethod.Request, call_timeout: float | None) -> None:
+        self.component = component
+        self.request = request
+        self.call_timeout = call_timeout
+        super().__init__(f"{request.name}({component})", self._prepare_call)
+
+    def _prepare_call(self, node: RosNode) -> Callable[[], Awaitable[Any]]:
+        client = node.client(ExecuteMethod, f"{self.component}/execute_method")
+
+        async def run() -> Any:
+            response = await node.call(client, self.request, timeout=self.call_timeout)
+            return execute_method.result_of(response, self.component, self.request.name)
+
+        return run
+
+
 def _component_method(component: Any, method: str, kwargs: dict[str, Any],
                       timeout: float | None) -> SystemAction:
     """A system action calling ``method(**kwargs)`` through the component's ``execute_method``."""
     name = component.node_name
-    request = execute_method.method_request(method, kwargs, f"{method}({name})")
-
-    def prepare(node: RosNode) -> Callable[[], Awaitable[Any]]:
-        client = node.client(ExecuteMethod, f"{name}/execute_method")
-
-        async def run() -> Any:
-            return execute_method.result_of(await node.call(client, request, timeout=timeout), name, method)
-
-        return run
-
-    return SystemAction(f"{method}({name})", prepare)
+    return ComponentMethodAction(name, execute_method.method_request(method, kwargs, f"{method}({name})"),
+                                 timeout)
 
 
 def _message_or_default(expected: type, given: Any, where: str) -> Any:

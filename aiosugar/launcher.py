@@ -3,7 +3,8 @@
 Components run in the launcher's process (``multiprocessing=False``) or one per child process
 (``multiprocessing=True``: ``python -m aiosugar.process``, see ``aiosugar.supervisor``). Either
 way the recipe talks to them the same way: lifecycle actions, ``execute`` (through the
-component's ``execute_method`` service for a child) and ``wait_for`` (through its action traces).
+component's ``execute_method`` handler, over the private control channel of a child) and ``wait_for``
+(through the runs a child reports on that channel).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from . import _shm, execute_method, spec
 from ._log import LOG_LEVELS, set_node_log_level
 from ._numbers import is_positive_finite
 from .action import Action
-from .actions import ShutdownAction
+from .actions import ComponentMethodAction, ShutdownAction
 from .component import BaseComponent
 from .errors import EngineStoppedError, NameConflictError, ProcessExitedError
 from .events import Event
@@ -257,15 +258,23 @@ class Launcher:
         return routed
 
     def _bound(self, plan: RoutingPlan) -> RoutingPlan:
-        """The plan with the Launcher's actions bound (see ``_bound_here``)."""
+        """The plan with the Launcher's actions bound (see ``_bound_here``), and the Monitor's
+        calls of a component process's methods sent over that process's control channel."""
         routes = [Route(r.event, tuple(map(self._bound_here, r.actions))) for r in plan.launcher]
-        return dataclasses.replace(plan, launcher=routes)
+        monitor = [Route(r.event, tuple(self._bound_here(a) if isinstance(a, ComponentMethodAction) else a
+                                        for a in r.actions)) for r in plan.monitor]
+        return dataclasses.replace(plan, launcher=routes, monitor=monitor)
 
     def _bound_here(self, action: Action) -> Action:
         """``action`` bound to what runs it here: ``shutdown`` to this launcher, a lifecycle
-        action of a component process to that process."""
+        action of a component process to that process, a call of a component process's method
+        (``update_parameter``, ``reconfigure`` ...) to that process's control channel."""
         if isinstance(action, ShutdownAction):
             return Action(self.request_shutdown, name=action.name)
+        if isinstance(action, ComponentMethodAction) and action.component in self._processes:
+            return Action(functools.partial(self._execute_request, action.component, action.request,
+                                            action.call_timeout, action.name),
+                          timeout=action.timeout, name=action.name)
         target = lifecycle_target(action)
         if target is None or target[0] not in self._processes:
             return action
@@ -435,8 +444,11 @@ class Launcher:
         return outcome.result
 
     async def _execute_remote(self, name: str, action: Action, timeout: float | None) -> Any:
-        assert self._monitor is not None
-        request = execute_method.request_for(action)
+        return await self._execute_request(name, execute_method.request_for(action), timeout, action.name)
+
+    async def _execute_request(self, name: str, request: ExecuteMethod.Request, timeout: float | None,
+                               what: str) -> Any:
+        """Run ``request`` in ``name``'s current process (``what``: the action, for errors)."""
         process = self._processes[name]
         call = asyncio.ensure_future(self._call_when_attached(process, request, timeout))
         exited = asyncio.ensure_future(process.exited())
@@ -446,7 +458,7 @@ class Launcher:
             exited.cancel()
         if not call.done():
             call.cancel()
-            raise ProcessExitedError(f"component '{name}' exited while running '{action.name}'")
+            raise ProcessExitedError(f"component '{name}' exited while running '{what}'")
         return execute_method.result_of(call.result(), name, request.name)
 
     async def _call_when_attached(self, process: Any, request: ExecuteMethod.Request,

@@ -2,7 +2,8 @@
 
 The Launcher spawns it, writes its spec on stdin (``aiosugar.spec``), then drives it over the
 control channel (``aiosugar._control``). The process builds the component, attaches it to a
-bridge of its own, reports its lifecycle state and runs lifecycle commands; its stdout and
+bridge of its own, reports its lifecycle state, its heartbeats and the runs of its routed events,
+and runs lifecycle and ``execute`` commands; its stdout and
 stderr reach the launcher's output prefixed with the component's name. End of stdin (the
 launcher closed it, or died however it died) or SIGTERM/SIGINT shuts the component down
 cleanly (its ROS entities and shared memory released) and ends the process: exit code 0 when

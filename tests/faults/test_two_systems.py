@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, component_action
+from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, actions, component_action
 from aiosugar.errors import NameConflictError
 from aiosugar.processes import SPAWN_ENV
 
@@ -190,6 +190,8 @@ async def test_a_forged_peer_neither_keeps_a_stopped_process_alive_nor_answers_e
         old = launcher._processes["victim"]
         for _ in range(5):  # the forger's service is matched too, and never answers for it
             assert await launcher.execute(Action(component.pid), timeout=20) == old.pid
+        # a system action calling its method from the Monitor: over the pipe too (the forger's -1 not)
+        assert await launcher.execute(actions.update_parameter(component, "loop_rate", 20.0)) is True
         os.kill(old.pid, signal.SIGSTOP)
         stopped = time.monotonic()
         try:
