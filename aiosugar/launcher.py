@@ -202,7 +202,7 @@ class Launcher:
             raise
         return self
 
-    def node_names(self) -> list[str]:
+    def _node_names(self) -> list[str]:
         """The fully qualified names of the nodes this launcher creates: its components' and
         its Monitor's."""
         prefix = f"/{self.namespace.strip('/')}" if self.namespace.strip("/") else ""
@@ -217,7 +217,7 @@ class Launcher:
         may not be seen (its processes still never answer for this launcher's: see
         ``aiosugar._control``); a listed node that does not answer, or serves no parameter
         services, is taken for the leftover of a process that ended without leaving the graph."""
-        ours = self.node_names()
+        ours = self._node_names()
         probe = bridge.create_node(f"_aiosugar_name_check_{os.getpid()}")
         try:
             # discovery of the participants already running (no graph event tells it is complete)

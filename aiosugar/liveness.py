@@ -6,14 +6,19 @@ its launcher over its private control pipe. The launcher counts those reports on
 another process publishing on the component's ``<name>/status`` topic (a second system with the
 same names, a forged peer) never keeps a stopped process alive. When nothing arrived for
 ``deadline`` seconds while the process runs, the component is declared unresponsive
-(``on_silent(name)``). A deadline check is one loop timer per component, moved forward lazily:
-a heartbeat only records its arrival time.
+(``on_silent(name)``); a launcher whose own loop was held up past the deadline reads the
+heartbeats that came meanwhile before it judges. A deadline check is one loop timer per
+component, moved forward lazily: a heartbeat only records its arrival time.
 """
 
 from __future__ import annotations
 
 import asyncio
 from collections.abc import Callable
+
+#: a deadline check that runs this much later than due (this process's loop was held up) looks
+#: again this much later, once the heartbeats that came meanwhile are read
+_LATE_S = 0.1
 
 
 class Liveness:
@@ -51,15 +56,20 @@ class Liveness:
         timer = self._timers.pop(name, None)
         if timer is not None:
             timer.cancel()
-        self._timers[name] = self._loop.call_at(when, self._check, name)
+        self._timers[name] = self._loop.call_at(when, self._check, name, when)
 
-    def _check(self, name: str) -> None:
+    def _check(self, name: str, when: float) -> None:
         last = self._last.get(name)
         if last is None:
             return
+        now = self._loop.time()
         due = last + self.deadline
-        if self._loop.time() < due:
+        if now < due:
             self._arm(name, due)  # a heartbeat came meanwhile
+            return
+        if now - when > _LATE_S:
+            # this loop was held up itself: heartbeats that arrived meanwhile are not read yet
+            self._arm(name, now + _LATE_S)
             return
         self.unwatch(name)
         self._on_silent(name)

@@ -25,6 +25,9 @@ from aiosugar.processes import SPAWN_ENV
 
 from ..waiting import until
 
+#: every scenario here starts two systems (a recipe process beside this one): seconds each
+pytestmark = pytest.mark.slow
+
 SPAWNS = ["fork", "exec"]
 PLACEMENTS = ["in-process", "multiprocess"]
 LEVEL = Topic("level", "Float32")
@@ -134,25 +137,32 @@ async def test_a_second_system_with_the_same_names_refuses_at_bringup(spawn: str
 
 
 @pytest.mark.parametrize("placement", PLACEMENTS)
-async def test_a_launcher_refuses_names_a_running_system_has(recipe: Path, placement: str) -> None:
-    """In this process too, whichever placement: ``NameConflictError`` with the names, nothing
-    started (no process spawned, the first system untouched)."""
+async def test_a_launcher_refuses_names_a_running_system_has(recipe: Path, placement: str, record) -> None:
+    """In this process too, whichever placement: ``NameConflictError`` with the names before
+    any component is started (no process of its own left, the first system untouched)."""
     first, _ = await asyncio.to_thread(start_system, recipe, "")
     try:
         launcher = Launcher()
         launcher.add_pkg([Named()], multiprocessing=placement == "multiprocess")
+        started = time.monotonic()
         with pytest.raises(NameConflictError, match="Launcher\\(namespace=") as refused:
             async with launcher:
                 pass
+        refusal = time.monotonic() - started
         assert refused.value.names == ["/victim", "/monitor"]
+        assert launcher.monitor is None and not list(launcher._processes)
         assert first.proc.poll() is None
     finally:
         assert await asyncio.to_thread(first.stop) == 0
+    record(True, refusal)
 
 
-@pytest.mark.parametrize("placement", PLACEMENTS)
+@pytest.mark.parametrize(("spawn_mode", "placement"), [("fork", "multiprocess"), ("exec", "multiprocess"),
+                                                      ("fork", "in-process")])
 async def test_with_namespaces_of_their_own_each_is_answered_by_its_own_processes(
-        spawn: str, recipe: Path, placement: str, peer, record) -> None:
+        spawn_mode: str, recipe: Path, placement: str, peer, record, monkeypatch: pytest.MonkeyPatch) -> None:
+    """(The spawn mode matters to component processes only: in-process runs once.)"""
+    monkeypatch.setenv(SPAWN_ENV, spawn_mode)
     other, line = await asyncio.to_thread(start_system, recipe, "b")
     try:
         fields = pid_fields(line)
@@ -168,7 +178,7 @@ async def test_with_namespaces_of_their_own_each_is_answered_by_its_own_processe
             own = launcher._processes["victim"].pid if placement == "multiprocess" else os.getpid()
             for _ in range(5):
                 assert await launcher.execute(Action(component.pid), timeout=20) == own
-            level = peer("level.py", "/a/level", "3.0")
+            level = await asyncio.to_thread(peer, "level.py", "/a/level", "3.0")
             assert (await launcher.wait_for(low, 30, owner="victim")).results == [own]
             level.stop()
         assert other.proc.poll() is None
@@ -177,7 +187,6 @@ async def test_with_namespaces_of_their_own_each_is_answered_by_its_own_processe
     record(True, up)
 
 
-@pytest.mark.slow
 async def test_a_forged_peer_neither_keeps_a_stopped_process_alive_nor_answers_execute(
         spawn: str, peer, record) -> None:
     deadline = 2.0
@@ -186,7 +195,8 @@ async def test_a_forged_peer_neither_keeps_a_stopped_process_alive_nor_answers_e
     launcher.add_pkg([component], multiprocessing=True)
     launcher.on_process_fail(max_retries=2, backoff=0.1, liveness_timeout=deadline)
     async with launcher:
-        forger = peer("forger.py", "victim")  # /victim: the same name, after the bringup
+        # /victim: the same name, after the bringup (started off the loop: liveness runs on it)
+        forger = await asyncio.to_thread(peer, "forger.py", "victim")
         old = launcher._processes["victim"]
         for _ in range(5):  # the forger's service is matched too, and never answers for it
             assert await launcher.execute(Action(component.pid), timeout=20) == old.pid
