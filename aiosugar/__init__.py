@@ -18,7 +18,13 @@ if TYPE_CHECKING:
     from .config import ComponentConfig
     from .decorators import component_action, component_fallback
     from .engine import EventEngine
-    from .errors import BringupError, EngineStoppedError, ProcessExitedError, RemoteActionError
+    from .errors import (
+        BringupError,
+        EngineStoppedError,
+        NameConflictError,
+        ProcessExitedError,
+        RemoteActionError,
+    )
     from .events import Event
     from .fallbacks import ComponentFallbacks, Fallback
     from .launcher import Launcher
@@ -47,6 +53,7 @@ _EXPORTS = {
     "MissingTriggerData": ".action",
     "Monitor": ".monitor",
     "MsgPath": ".conditions",
+    "NameConflictError": ".errors",
     "ProcessExitedError": ".errors",
     "RemoteActionError": ".errors",
     "SilentFor": ".conditions",
@@ -77,6 +84,7 @@ __all__ = [
     "MissingTriggerData",
     "Monitor",
     "MsgPath",
+    "NameConflictError",
     "ProcessExitedError",
     "RemoteActionError",
     "SilentFor",

@@ -30,3 +30,14 @@ class BringupError(RuntimeError):
         super().__init__(f"bringup failed: {label} {names}: {reason}")
         self.components = components
         self.reason = reason
+
+
+class NameConflictError(BringupError):
+    """Nodes of the names a launcher would create already run in its ROS domain (``names``: their
+    fully qualified names): two systems with the same names answer for each other."""
+
+    def __init__(self, message: str, names: list[str]) -> None:
+        RuntimeError.__init__(self, message)
+        self.components = tuple(names)
+        self.reason = message
+        self.names = names
