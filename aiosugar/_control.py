@@ -1,7 +1,8 @@
 """The control channel between the launcher and a component process: JSON lines over pipes.
 
 Launcher → child (the child's stdin, after the spec): ``{"id": n, "op": "start" | "stop" |
-"restart", "kwargs": {...}}``; end of stdin means "shut down and exit". Child → launcher (the
+"restart", "kwargs": {...}}``; end of stdin means "shut down and exit", preceded by ``{"bye":
+true}`` when the launcher closes it (not when the launcher dies). Child → launcher (the
 control pipe): ``{"state": label}`` after attaching and after every lifecycle transition, and
 ``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per command.
 """
@@ -10,9 +11,12 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import os
 from collections.abc import Mapping
 from typing import Any
+
+log = logging.getLogger("aiosugar.control")
 
 #: commands a component process accepts (the component's lifecycle actions)
 OPS = frozenset({"start", "stop", "restart"})
@@ -42,6 +46,16 @@ def settle(pending: Mapping[Any, asyncio.Future[Any]], key: Any, message: dict[s
         future.set_exception(RuntimeError(f"{who}: {message['error']}"))
     else:
         future.set_result(message.get(field))
+
+
+async def next_line(stream: asyncio.StreamReader, what: str) -> bytes:
+    """The next line of ``stream`` (``b""`` at its end); a line over the limit is logged, skipped
+    and not raised, so one bad line never ends the channel."""
+    while True:
+        try:
+            return await stream.readline()
+        except ValueError as exc:  # over the limit: the stream dropped what it had of the line
+            log.error("%s: a line over %d bytes skipped (%s)", what, _LINE_LIMIT, exc)
 
 
 async def reader(fd: int) -> asyncio.StreamReader:

@@ -20,7 +20,7 @@ import sys
 from collections.abc import Awaitable, Callable
 from typing import Any, TextIO
 
-from . import _control, _shm
+from . import _control, _output, _shm
 from .errors import ProcessExitedError
 from .forking import ForkedChild
 
@@ -81,6 +81,8 @@ class ComponentProcess:
         self.leftovers: set[str] = set()
         self._closing = False
         self.returncode: int | None = None
+        #: lines of its output the launcher's output could not take (counted when its output ends)
+        self.output_dropped = 0
 
     @property
     def pid(self) -> int | None:
@@ -154,6 +156,7 @@ class ComponentProcess:
         if proc is None:
             return 0
         if proc.stdin is not None and not proc.stdin.is_closing():
+            proc.stdin.write(_control.line({"bye": True}))  # asked, not orphaned: see aiosugar.process
             proc.stdin.close()
         exited = asyncio.ensure_future(proc.wait())
         for signum, wait in ((None, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, None)):
@@ -178,17 +181,36 @@ class ComponentProcess:
         return code
 
     async def _pump_output(self) -> None:
-        """Copy the child's output, line by line, prefixed with the component's name."""
+        """Copy the child's output, line by line, prefixed with the component's name, until it
+        ends: whatever it writes, this keeps reading, so the child never waits on its pipe. Lines
+        longer than ``_output.MAX_LINE`` are cut; the lines go out through an ``OutputRelay``, so
+        an output that blocks or fails (a full disk, a closed pipe) drops lines (counted, and
+        reported on the output once it works again) and never stops the reading or the loop."""
         assert self._proc is not None and self._proc.stdout is not None
-        output = self._output or sys.stderr
-        while raw := await self._proc.stdout.readline():
-            text = raw.decode(errors="replace").rstrip("\n")
-            self._tail.append(text)
-            output.write(f"[{self.name}] {text}\n")
-            output.flush()
+        relay = _output.OutputRelay(_output.stream_sink(self._output or sys.stderr),
+                                    name=f"aiosugar-output-{self.name}")
+        prefix = f"[{self.name}] ".encode()
+        lines = _output.Lines()
+        try:
+            while chunk := await self._proc.stdout.read(_output.READ_CHUNK):
+                for line in lines.feed(chunk):
+                    self._relay_line(relay, prefix, line)
+            for line in lines.end():
+                self._relay_line(relay, prefix, line)
+        finally:
+            relay.stop()
+            self.output_dropped = relay.dropped
+            if relay.dropped:
+                log.warning("component '%s': %d line(s) of its output could not be written and were dropped",
+                            self.name, relay.dropped)
+
+    def _relay_line(self, relay: _output.OutputRelay, prefix: bytes, line: bytes) -> None:
+        line = _output.cut(line)
+        self._tail.append(line.decode(errors="replace"))
+        relay.put(prefix + line)
 
     async def _read_control(self, reader: asyncio.StreamReader) -> None:
-        while raw := await reader.readline():
+        while raw := await _control.next_line(reader, f"component '{self.name}' control"):
             try:
                 message = _control.parse(raw)
             except ValueError as exc:
