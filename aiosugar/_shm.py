@@ -4,11 +4,17 @@ A participant removes its ``/dev/shm`` segment and port files when it closes; a 
 by a signal leaves them behind. The launcher records which files a component process has mapped
 or open while it runs, and after a kill removes those of them that no live process still uses
 (port files are shared by every participant on the host). Nothing else is ever touched.
+
+Participants that died while nobody watched them (a launcher killed with its children, children
+of a dead launcher killed later) are found by their lock instead: ``remove_zombie_segments``.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import stat
+import time
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -16,6 +22,9 @@ import anyio
 
 SHM_DIR = "/dev/shm"
 _PREFIX = "fastrtps_"
+#: seconds a segment's lock file must exist before its free lock counts (its owner creates it
+#: unlocked and locks it at once)
+ZOMBIE_MIN_AGE_S = 1.0
 
 
 def files_of(pid: int) -> set[str]:
@@ -108,3 +117,51 @@ def _unlink(paths: Iterable[str]) -> list[str]:
         except FileNotFoundError:
             pass
     return removed
+
+
+def remove_zombie_segments(min_age: float = ZOMBIE_MIN_AGE_S) -> list[str]:
+    """Unlink the participant segments (and their lock files) in ``/dev/shm`` whose owner is dead.
+
+    A Fast DDS participant holds an exclusive ``flock`` on its segment's ``_el`` file for as long
+    as it lives (readers of the segment never open that file), and the system releases it when
+    the process ends however it ends: a lock that can be taken has no owner left. Only files of
+    this user, regular files not reached through a link, whose lock file is at least ``min_age``
+    seconds old, are considered. Port files are left alone: participants reopen a port by its
+    number, and Fast DDS reclaims a dead one itself when it does. Returns the removed paths."""
+    removed: list[str] = []
+    try:
+        names = os.listdir(SHM_DIR)
+    except OSError:
+        return removed
+    uid, now = os.getuid(), time.time()
+    for name in names:
+        if not name.startswith(_PREFIX) or not name.endswith("_el") or name.startswith(_PREFIX + "port"):
+            continue
+        lock = os.path.join(SHM_DIR, name)
+        try:
+            fd = os.open(lock, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+        except OSError:
+            continue
+        try:
+            info = os.fstat(fd)
+            if (not stat.S_ISREG(info.st_mode) or info.st_uid != uid
+                    or now - max(info.st_mtime, info.st_ctime) < min_age):
+                continue
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                continue  # its owner is alive
+            segment = lock.removesuffix("_el")
+            try:
+                owned = os.lstat(segment).st_uid == uid
+            except FileNotFoundError:
+                owned = True
+            removed += _unlink([segment, lock] if owned else [lock])
+        finally:
+            os.close(fd)
+    return removed
+
+
+async def sweep_zombies() -> list[str]:
+    """``remove_zombie_segments()``, in a worker thread (it opens every segment lock)."""
+    return await anyio.to_thread.run_sync(remove_zombie_segments)

@@ -142,6 +142,9 @@ class ForkServer:
         if self._starting is not None and not self._starting.done():
             self._starting.cancel()
             await asyncio.gather(self._starting, return_exceptions=True)
+        if self._sock is not None:  # a closing launcher, not a dead one: see the template's doc
+            with contextlib.suppress(OSError):
+                self._sock.send(json.dumps({"bye": True}).encode())
         self._disconnect()
         if self._proc is not None:
             try:

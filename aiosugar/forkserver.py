@@ -21,12 +21,20 @@ Protocol, over a ``SOCK_SEQPACKET`` socket pair (one datagram per JSON message):
   (the child's stdin, its stdout+stderr, its control pipe); answer ``{"spawned": id,
   "pid": pid}`` or ``{"spawned": id, "error": text}``;
 - template → launcher, whenever a child ends: ``{"exited": pid, "returncode": code}``
-  (``subprocess`` convention: ``-N`` for signal N).
+  (``subprocess`` convention: ``-N`` for signal N);
+- launcher → template, last, when it closes (not when it dies): ``{"bye": true}``.
 
 End of the socket (the launcher closed it or died) ends the template; its children each have
-their own stdin from the launcher, so they end with it too. Each child starts a session of its
+their own stdin from the launcher, so they end with it too. When the launcher died (the socket
+ended without a ``bye``), the template first waits for the launcher's end (its locks are
+released then), then waits for its children to shut down
+(``ORPHAN_GRACE_S``, then SIGTERM, then SIGKILL 2 s later), then removes the shared-memory
+segments of participants that died (the launcher's, and those of any child that had to be
+killed: ``aiosugar._shm.remove_zombie_segments``), so a killed launcher leaves neither a
+process nor a segment behind. Each child starts a session of its
 own (a Ctrl-C in the launcher's terminal reaches the launcher only), gets the launcher's current
-environment and working directory, default signal dispositions, and ends with ``os._exit``: it
+environment and working directory, the signal dispositions ``python`` starts with (SIGPIPE
+ignored, SIGINT raising ``KeyboardInterrupt``, the others default), and ends with ``os._exit``: it
 never returns into the template's loop. Forked processes keep the template's command line, so
 ``ps`` and ``top`` tell them by their name (``/proc/PID/comm``): ``aiosugar-fork`` for the
 template, the component's name (its first 15 characters) for each child.
@@ -41,10 +49,12 @@ import gc
 import importlib
 import json
 import os
+import select
 import selectors
 import signal
 import socket
 import sys
+import time
 import traceback
 from typing import Any, NoReturn
 
@@ -61,6 +71,10 @@ SPAWN_FDS = 3
 MAX_MESSAGE = 1 << 20
 #: the template's process name
 TEMPLATE_NAME = "aiosugar-fork"
+#: seconds children of a dead launcher get to shut down before they are signalled
+ORPHAN_GRACE_S = 10.0
+#: seconds between SIGTERM and SIGKILL for them
+_TERM_GRACE_S = 2.0
 _PR_SET_NAME = 15
 
 
@@ -70,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--socket-fd", type=int, required=True,
                         help="the SOCK_SEQPACKET socket to the launcher")
     args = parser.parse_args(argv)
+    close_inherited(args.socket_fd)
     sock = socket.socket(fileno=args.socket_fd)
     _name_process(TEMPLATE_NAME)
     hello = sock.recv(MAX_MESSAGE)
@@ -94,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _serve(sock: socket.socket) -> int:
     """Fork on each request, report each child's end; until the launcher's end closes."""
+    launcher = os.pidfd_open(os.getppid())
+    children: set[int] = set()
+    closing = False
     wake_read, wake_write = os.pipe()
     os.set_blocking(wake_read, False)
     os.set_blocking(wake_write, False)
@@ -107,12 +125,17 @@ def _serve(sock: socket.socket) -> int:
             if key.fileobj == wake_read:
                 while _drain(wake_read):
                     pass
-                _reap(sock)
+                children -= _reap(sock)
                 continue
             message, fds, _, _ = socket.recv_fds(sock, MAX_MESSAGE, SPAWN_FDS)
             if not message:
+                if not closing:
+                    _outlive_launcher(launcher, children, selector, wake_read)
                 return 0
             request = json.loads(message)
+            if request.get("bye"):
+                closing = True
+                continue
             if len(fds) != SPAWN_FDS:
                 _close(fds)
                 _send(sock, {"spawned": request.get("spawn"), "error": f"expected {SPAWN_FDS} descriptors, "
@@ -125,9 +148,39 @@ def _serve(sock: socket.socket) -> int:
                 _send(sock, {"spawned": request["spawn"], "error": f"fork failed: {exc}"})
                 continue
             if pid == 0:
-                _child(request, fds, closing=(sock.detach(), selector, wake_read, wake_write))
+                _child(request, fds, closing=(sock.detach(), selector, wake_read, wake_write, launcher))
+            children.add(pid)
             _close(fds)
             _send(sock, {"spawned": request["spawn"], "pid": pid})
+
+
+def _outlive_launcher(launcher: int, children: set[int], selector: selectors.BaseSelector,
+                      wake_read: int) -> None:
+    """The launcher died: wait for its end (pidfd ``launcher``) and for ``children`` to end
+    (their stdin ended with it), signalling those that outstay their grace, then remove the
+    segments of dead participants."""
+    selector.close()  # the launcher's socket is at its end: always readable
+    select.select([launcher], [], [], _TERM_GRACE_S)  # its socket closes a moment before it is gone
+    waiting = selectors.DefaultSelector()
+    waiting.register(wake_read, selectors.EVENT_READ)
+    for signum, grace in ((None, ORPHAN_GRACE_S), (signal.SIGTERM, _TERM_GRACE_S), (signal.SIGKILL, None)):
+        children -= _reap(None)
+        if not children:
+            break
+        if signum is not None:
+            for pid in children:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signum)  # our own unreaped child: its pid cannot be reused yet
+        deadline = None if grace is None else time.monotonic() + grace
+        while children and (deadline is None or (left := deadline - time.monotonic()) > 0):
+            waiting.select(None if deadline is None else left)
+            while _drain(wake_read):
+                pass
+            children -= _reap(None)
+    waiting.close()
+    from . import _shm
+
+    _shm.remove_zombie_segments()
 
 
 def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) -> NoReturn:
@@ -135,9 +188,10 @@ def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) ->
     code = 1
     try:
         signal.set_wakeup_fd(-1)
-        for signum in (signal.SIGCHLD, signal.SIGTERM, signal.SIGPIPE):
+        for signum in (signal.SIGCHLD, signal.SIGTERM):
             signal.signal(signum, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGPIPE, signal.SIG_IGN)  # as Python sets it at startup
         socket_fd, selector, *pipe = closing
         selector.close()
         _close([socket_fd, *pipe])
@@ -153,6 +207,7 @@ def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) ->
         sys.argv = [sys.executable, "-m", "aiosugar.process", "--control-fd", str(CONTROL_FD)]
         from . import process
 
+        process.FORKED = True
         code = process.main(sys.argv[3:])
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
@@ -165,21 +220,33 @@ def _child(request: dict[str, Any], fds: list[int], closing: tuple[Any, ...]) ->
         os._exit(code)
 
 
+def close_inherited(keep: int) -> None:
+    """Close every descriptor above 2 but ``keep``: what the spawning process had open without
+    close-on-exec (uvloop's subprocesses do not close them; Fast DDS opens its lock files so) must
+    not live on here, or its locks, and other children's pipe ends, would outlive their owner."""
+    os.closerange(3, keep)
+    os.closerange(keep + 1, os.sysconf("SC_OPEN_MAX"))
+
+
 def _name_process(name: str) -> None:
     """Set ``/proc/self/comm`` (what ps and top show; 15 bytes at most)."""
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(_PR_SET_NAME, ctypes.c_char_p(name.encode()[:15]), 0, 0, 0)
 
 
-def _reap(sock: socket.socket) -> None:
+def _reap(sock: socket.socket | None) -> set[int]:
+    """Reap every ended child, reporting each on ``sock`` (if any); their pids."""
+    reaped: set[int] = set()
     while True:
         try:
             pid, status = os.waitpid(-1, os.WNOHANG)
         except ChildProcessError:
-            return
+            return reaped
         if pid == 0:
-            return
-        _send(sock, {"exited": pid, "returncode": os.waitstatus_to_exitcode(status)})
+            return reaped
+        reaped.add(pid)
+        if sock is not None:
+            _send(sock, {"exited": pid, "returncode": os.waitstatus_to_exitcode(status)})
 
 
 def _drain(fd: int) -> bool:

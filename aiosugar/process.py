@@ -7,6 +7,16 @@ stderr reach the launcher's output prefixed with the component's name. End of st
 launcher closed it, or died however it died) or SIGTERM/SIGINT shuts the component down
 cleanly (its ROS entities and shared memory released) and ends the process: exit code 0 when
 the launcher asked, 128 + the signal number after a signal.
+
+Its output never blocks it: descriptors 1 and 2 and Python logging go through a bounded
+``aiosugar._output.OutputRelay`` (lines longer than ``MAX_LINE`` are cut, lines the launcher's
+pipe cannot take are dropped and counted, a write error drops the line), and SIGPIPE is ignored,
+so a launcher that died, stopped reading or cannot write its own output never stops or kills
+the component. At exit, what is still queued gets ``_FLUSH_S`` seconds. A process whose parent
+started from scratch whose stdin ended without the launcher's ``bye`` (the launcher died)
+removes, on its way out, the shared-memory segments of dead participants
+(``aiosugar._shm.remove_zombie_segments``: the launcher's, a killed sibling's); a forked one
+leaves that to its fork server, which outlives it.
 """
 
 from __future__ import annotations
@@ -15,15 +25,25 @@ import argparse
 import asyncio
 import logging
 import os
+import select
 import signal
 import sys
 import threading
 from typing import Any
 
-from . import _control, spec
+from . import _control, _shm, spec
 from ._log import LOG_LEVELS, set_node_log_level
+from ._output import Handler, OutputRelay, fd_sink
+from .forkserver import close_inherited
 
 log = logging.getLogger("aiosugar.process")
+
+#: seconds the output queued at exit gets to reach the launcher
+_FLUSH_S = 1.0
+#: seconds a process whose launcher died waits for the launcher's end before sweeping
+_ORPHAN_WAIT_S = 2.0
+#: set by the fork server in a forked child
+FORKED = False
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,9 +52,43 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--control-fd", type=int, required=True,
                         help="pipe on which to report lifecycle states and command replies")
     args = parser.parse_args(argv)
+    if not FORKED:  # the fork server did so for itself; its own descriptors stay open
+        close_inherited(args.control_fd)
+    signal.signal(signal.SIGPIPE, signal.SIG_IGN)  # a closed output pipe is a write error, not death
+    launcher = None if FORKED else os.pidfd_open(os.getppid())
+    relay = OutputRelay(fd_sink(os.dup(1)))
+    relay.capture((1, 2))
+    session = Session()
+    try:
+        return _run(args.control_fd, relay, session)
+    finally:
+        if launcher is not None and session.orphaned:
+            # what the dead launcher or a killed sibling left: nobody else may remove it
+            select.select([launcher], [], [], _ORPHAN_WAIT_S)  # its locks are released once it is gone
+            _shm.remove_zombie_segments()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        relay.close(_FLUSH_S)
+        for fd in (1, 2):  # what is written after this (a traceback) fails rather than waits
+            os.set_blocking(fd, False)
+
+
+class Session:
+    """How the launcher's channel ended."""
+
+    def __init__(self) -> None:
+        #: the launcher said it closes our stdin (``bye``)
+        self.bye = False
+        #: stdin ended without a ``bye``: the launcher died
+        self.orphaned = False
+
+
+def _run(control_fd: int, relay: OutputRelay, session: Session) -> int:
     process_spec = spec.read(sys.stdin.fileno())
     level = LOG_LEVELS.get(process_spec.log_level or "info", logging.INFO)
-    logging.basicConfig(stream=sys.stderr, level=level, format="%(levelname)s %(name)s: %(message)s")
+    handler = Handler(relay)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    logging.basicConfig(handlers=[handler], level=level)
     try:
         import uvloop
 
@@ -42,18 +96,19 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         runner = asyncio.Runner()
     with runner:
-        code = runner.run(_serve(process_spec, args.control_fd))
+        code = runner.run(_serve(process_spec, control_fd, session))
     hung = [thread.name for thread in threading.enumerate()
             if thread is not threading.main_thread() and not thread.daemon and thread.is_alive()]
     if hung:  # sync actions still running: ROS is closed already, do not wait for them
         log.warning("exiting with %d thread(s) still running: %s", len(hung), ", ".join(hung))
         sys.stdout.flush()
         sys.stderr.flush()
+        relay.close(_FLUSH_S)
         os._exit(code)
     return code
 
 
-async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
+async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Session) -> int:
     from .ros import Bridge
 
     loop = asyncio.get_running_loop()
@@ -79,7 +134,7 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int) -> int:
             node.state_listeners.append(lambda label: control.write(_control.line({"state": label})))
             control.write(_control.line({"state": component.lifecycle_state, "pid": os.getpid()}))
             running: set[asyncio.Task[None]] = set()
-            reading = asyncio.ensure_future(_read_commands(commands, component, control, running))
+            reading = asyncio.ensure_future(_read_commands(commands, component, control, running, session))
             await _first(reading, stopped)
             for task in (reading, *running):  # shutting down: commands in flight end here
                 task.cancel()
@@ -100,18 +155,22 @@ async def _first(reading: asyncio.Task[None], stopped: asyncio.Event) -> None:
 
 
 async def _read_commands(commands: asyncio.StreamReader, component: Any, control: asyncio.WriteTransport,
-                         running: set[asyncio.Task[None]]) -> None:
+                         running: set[asyncio.Task[None]], session: Session) -> None:
     """Run each command in a task of its own (a long restart does not hold the next line)."""
-    while raw := await commands.readline():
+    while raw := await _control.next_line(commands, "the launcher's commands"):
         try:
             request = _control.parse(raw)
         except ValueError as exc:
             log.error("unreadable control line %r: %s", raw[:200], exc)
             continue
+        if request.get("bye"):
+            session.bye = True
+            continue
         task = asyncio.ensure_future(_run_command(request, component, control))
         running.add(task)
         task.add_done_callback(running.discard)
-    log.info("stdin closed: shutting down")
+    session.orphaned = not session.bye
+    log.info("stdin closed%s: shutting down", "" if session.bye else " (the launcher is gone)")
 
 
 async def _run_command(request: dict[str, Any], component: Any, control: asyncio.WriteTransport) -> None:
@@ -128,4 +187,6 @@ async def _run_command(request: dict[str, Any], component: Any, control: asyncio
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # as a forked child does: ROS is closed and the output flushed, so the interpreter's own
+    # teardown (every module's finalisers, after the loop is gone) has nothing left to do
+    os._exit(main())
