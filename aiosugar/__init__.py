@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from . import actions, ros
+    from ._signals import run
     from .action import Action, MissingTriggerData
     from .component import BaseComponent
     from .conditions import Condition, MsgPath, SilentFor
@@ -53,6 +54,7 @@ _EXPORTS = {
     "Trigger": ".outcomes",
     "component_action": ".decorators",
     "component_fallback": ".decorators",
+    "run": "._signals",
 }
 #: public submodules
 _SUBMODULES = ("actions", "ros")
@@ -84,6 +86,7 @@ __all__ = [
     "component_action",
     "component_fallback",
     "ros",
+    "run",
 ]
 __version__ = "0.1.0"
 

@@ -13,7 +13,6 @@ import dataclasses
 import functools
 import logging
 import os
-import signal
 from collections.abc import Awaitable, Iterable, Sequence
 from typing import Any
 
@@ -22,6 +21,7 @@ from aiosugar_interfaces.srv import ExecuteMethod
 from . import _shm, execute_method, spec
 from ._log import LOG_LEVELS, set_node_log_level
 from ._numbers import is_positive_finite
+from ._signals import run
 from .action import Action
 from .actions import ShutdownAction
 from .component import BaseComponent
@@ -162,10 +162,15 @@ class Launcher:
                                              self.activation_timeout, ready=self._answering,
                                              preload=tuple(sorted(modules)))
         self._processes.prepare()  # the fork server imports while the launcher starts its bridge
+        zombies = asyncio.ensure_future(_shm.sweep_zombies())  # what killed participants left
         bridge = Bridge()
         try:
             await bridge.start()
+            removed = await zombies
+            if removed:
+                log.info("removed %d shared-memory file(s) of dead participants", len(removed))
         except BaseException:
+            zombies.cancel()
             self._processes, processes = ComponentProcesses({}), self._processes
             await processes.aclose(PROCESS_GRACE_S)
             raise
@@ -407,38 +412,10 @@ class Launcher:
 
     def bringup(self) -> None:
         """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the
-        bringup itself shuts down what was started and returns."""
-        try:
-            import uvloop
-
-            runner = asyncio.Runner(loop_factory=uvloop.new_event_loop)
-        except ImportError:
-            runner = asyncio.Runner()
-        with runner:
-            runner.run(self._serve())
+        bringup itself shuts down what was started and returns (``aiosugar.run``)."""
+        run(self._serve())
 
     async def _serve(self) -> None:
-        task = asyncio.current_task()
-        assert task is not None
-        loop = asyncio.get_running_loop()
-        signalled: list[int] = []
-
-        def on_signal(signum: int) -> None:
-            if not signalled:
-                log.info("%s: shutting down", signal.Signals(signum).name)
-                task.cancel()
-            signalled.append(signum)
-
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(signum, on_signal, signum)
-        try:
-            async with self:
-                log.info("launcher up: %d component(s)", len(self._components))
-                await self.shutdown_requested.wait()  # or a signal cancels this task
-        except asyncio.CancelledError:
-            if not signalled:
-                raise
-            task.uncancel()
-        finally:
-            for signum in (signal.SIGINT, signal.SIGTERM):
-                loop.remove_signal_handler(signum)
+        async with self:
+            log.info("launcher up: %d component(s)", len(self._components))
+            await self.shutdown_requested.wait()  # or a signal cancels this task
