@@ -29,6 +29,19 @@ class RateLimitedLog:
         self._logger.log(level, msg, *args, exc_info=exc_info)
 
 
+#: characters of a peer-sent value (or of an error that may echo one) a log line shows
+PEER_TEXT_LIMIT = 200
+
+
+def bounded(value: Any, limit: int = PEER_TEXT_LIMIT) -> str:
+    """``repr(value)`` cut to ``limit`` characters, saying how long it was: what a peer sent is
+    logged bounded, whatever its size."""
+    text = value if isinstance(value, str) else repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text)} characters)"
+
+
 #: ``ros_log_level`` names → Python logging levels (rclpy's ``LoggingSeverity`` has the same names)
 LOG_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING, "error": logging.ERROR,
               "fatal": logging.CRITICAL}

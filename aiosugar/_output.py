@@ -8,26 +8,35 @@ closed file) drops that line and counts it too. Once a write succeeds again afte
 saying how many were dropped is written first. The relay ends nobody: every error of the sink
 is counted, never raised.
 
-A component process routes all of its output through one (``capture``): its file descriptors 1
-and 2 become an internal pipe that a reader thread drains into the relay, so Python code,
-``print`` and C libraries (rcutils, Fast DDS) alike never wait on the launcher's pipe; Python
-logging hands records to it directly (``Handler``).
+A component process routes all of its output through one (``capture``). Python's
+``sys.stdout`` and ``sys.stderr`` and logging (``Handler``) hand their lines to it directly.
+Descriptors 1 and 2, which C libraries (rcutils, Fast DDS) write to, become a non-blocking
+internal pipe (``CAPTURE_PIPE_BYTES`` deep where the system allows) that a reader thread drains
+into the relay: a C writer may hold Python's GIL while it writes, so it must never wait for a
+Python thread to make room; when that pipe is full, what a C library writes is lost (its write
+fails; the count of such losses is not known here).
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import io
 import logging
 import os
 import queue
+import sys
 import threading
 from collections.abc import Callable
-from typing import TextIO
+from typing import Any, TextIO
 
 #: longest line written, in bytes (marker excluded); the rest of a longer line is cut
 MAX_LINE = 16 * 1024
 #: lines waiting for the sink; more are dropped (and counted)
 MAX_QUEUED = 1000
+#: the capacity asked for the internal pipe behind descriptors 1 and 2
+CAPTURE_PIPE_BYTES = 1 << 20
+_F_SETPIPE_SZ = 1031
 #: bytes read from a pipe at a time
 READ_CHUNK = 65536
 
@@ -60,6 +69,16 @@ def stream_sink(stream: TextIO) -> Sink:
         stream.flush()
 
     return write
+
+
+def sink_for(stream: TextIO) -> Sink:
+    """The descriptor of ``stream`` when it has one, else the stream itself: a writer blocked on
+    the descriptor holds no lock the stream's other writers need."""
+    try:
+        fd = stream.fileno()
+    except (OSError, ValueError, AttributeError):  # io.UnsupportedOperation is an OSError
+        return stream_sink(stream)
+    return fd_sink(fd)
 
 
 class Lines:
@@ -107,6 +126,12 @@ class OutputRelay:
         self._writer.start()
         self._readers: list[threading.Thread] = []
         self._captured: list[tuple[int, int]] = []
+        self._streams: tuple[Any, Any] | None = None
+
+    def stream(self, fileno: int) -> io.TextIOWrapper:
+        """A text stream (line-buffered) whose lines go to this relay; ``fileno()`` is ``fileno``."""
+        return io.TextIOWrapper(_RelayRaw(self, fileno), encoding="utf-8", errors="backslashreplace",
+                                line_buffering=True, write_through=True)
 
     def put(self, line: bytes) -> bool:
         """Queue one line (newline excluded), cut to the limit; ``False`` if it was dropped."""
@@ -143,13 +168,19 @@ class OutputRelay:
                     self.dropped += 1
 
     def capture(self, fds: tuple[int, ...] = (1, 2)) -> None:
-        """Make ``fds`` one internal pipe whose lines go through this relay (drained by a reader
-        thread that never waits on the sink); ``release`` puts them back."""
+        """Route this process's output through the relay (see the module docstring): ``fds``
+        become one non-blocking internal pipe drained by a reader thread, and ``sys.stdout`` and
+        ``sys.stderr`` write to the relay itself; ``close`` puts everything back."""
         read_end, write_end = os.pipe()
+        with contextlib.suppress(OSError):  # a smaller pipe still works, it is only fuller
+            fcntl.fcntl(write_end, _F_SETPIPE_SZ, CAPTURE_PIPE_BYTES)
+        os.set_blocking(write_end, False)
         for fd in fds:
             self._captured.append((fd, os.dup(fd)))
             os.dup2(write_end, fd)
         os.close(write_end)
+        self._streams = (sys.stdout, sys.stderr)
+        sys.stdout, sys.stderr = self.stream(1), self.stream(2)
         reader = threading.Thread(target=self._read_lines, args=(read_end,), name="aiosugar-output-reader",
                                   daemon=True)
         reader.start()
@@ -171,6 +202,12 @@ class OutputRelay:
     def close(self, timeout: float = 1.0) -> bool:
         """Give back the captured descriptors, write what is queued within ``timeout`` s and stop;
         ``False`` if lines were still waiting then (the sink blocked: they are dropped)."""
+        if self._streams is not None:
+            for stream in (sys.stdout, sys.stderr):
+                with contextlib.suppress(Exception):
+                    stream.flush()
+            sys.stdout, sys.stderr = self._streams
+            self._streams = None
         for fd, saved in self._captured:
             with contextlib.suppress(OSError):
                 os.dup2(saved, fd)
@@ -181,6 +218,30 @@ class OutputRelay:
         self.stop()
         self._writer.join(timeout)
         return not self._writer.is_alive()
+
+
+class _RelayRaw(io.RawIOBase):
+    """Bytes written here are split into lines for the relay; it never blocks."""
+
+    def __init__(self, relay: OutputRelay, fileno: int) -> None:
+        super().__init__()
+        self._relay = relay
+        self._fileno = fileno
+        self._lines = Lines()
+        self._lock = threading.Lock()
+
+    def writable(self) -> bool:
+        return True
+
+    def fileno(self) -> int:
+        return self._fileno
+
+    def write(self, data: Any) -> int:
+        with self._lock:
+            lines = self._lines.feed(bytes(data))
+        for line in lines:
+            self._relay.put(line)
+        return len(data)
 
 
 class Handler(logging.Handler):

@@ -21,6 +21,7 @@ from typing import Any
 import anyio
 from aiosugar_interfaces.srv import ExecuteMethod
 
+from ._log import bounded
 from .action import Action
 from .decorators import action_info
 from .errors import RemoteActionError
@@ -51,7 +52,8 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
             result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs),
                                                     abandon_on_cancel=True)
     except Exception as exc:
-        log.warning("%s: execute_method '%s' raised %r", component.node_name, request.name, exc)
+        log.warning("%s: execute_method '%s' raised %s", component.node_name, bounded(request.name),
+                    bounded(repr(exc)))
         response.error_msg = f"'{request.name}' raised {type(exc).__name__}: {exc}"
         return response
     _fill(response, request.name, result)

@@ -18,6 +18,8 @@ import attrs
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.parameter import Parameter
 
+from ._log import bounded
+
 log = logging.getLogger("aiosugar.component")
 _SIMPLE = (bool, int, float, str)
 
@@ -63,5 +65,5 @@ class ConfigParameters:
             try:
                 setattr(self._component.config, name, value)
             except (TypeError, ValueError) as exc:  # the config changed since the request was checked
-                log.error("%s: parameter '%s' = %r not applied: %s", self._component.node_name, name,
-                          value, exc)
+                log.error("%s: parameter '%s' = %s not applied: %s", self._component.node_name, name,
+                          bounded(value), bounded(str(exc)))

@@ -187,7 +187,7 @@ class ComponentProcess:
         an output that blocks or fails (a full disk, a closed pipe) drops lines (counted, and
         reported on the output once it works again) and never stops the reading or the loop."""
         assert self._proc is not None and self._proc.stdout is not None
-        relay = _output.OutputRelay(_output.stream_sink(self._output or sys.stderr),
+        relay = _output.OutputRelay(_output.sink_for(self._output or sys.stderr),
                                     name=f"aiosugar-output-{self.name}")
         prefix = f"[{self.name}] ".encode()
         lines = _output.Lines()
@@ -200,9 +200,9 @@ class ComponentProcess:
         finally:
             relay.stop()
             self.output_dropped = relay.dropped
-            if relay.dropped:
-                log.warning("component '%s': %d line(s) of its output could not be written and were dropped",
-                            self.name, relay.dropped)
+            if relay.dropped:  # at INFO: a launcher output that fails is often where this goes too
+                log.info("component '%s': %d line(s) of its output could not be written and were dropped",
+                         self.name, relay.dropped)
 
     def _relay_line(self, relay: _output.OutputRelay, prefix: bytes, line: bytes) -> None:
         line = _output.cut(line)
