@@ -119,7 +119,8 @@ def _unlink(paths: Iterable[str]) -> list[str]:
     return removed
 
 
-def remove_zombie_segments(min_age: float = ZOMBIE_MIN_AGE_S) -> list[str]:
+def remove_zombie_segments(min_age: float = ZOMBIE_MIN_AGE_S,
+                           among: Iterable[str] | None = None) -> list[str]:
     """Unlink the participant segments (and their lock files) in ``/dev/shm`` whose owner is dead.
 
     A Fast DDS participant holds an exclusive ``flock`` on its segment's ``_el`` file for as long
@@ -127,10 +128,12 @@ def remove_zombie_segments(min_age: float = ZOMBIE_MIN_AGE_S) -> list[str]:
     the process ends however it ends: a lock that can be taken has no owner left. Only files of
     this user, regular files not reached through a link, whose lock file is at least ``min_age``
     seconds old, are considered. Port files are left alone: participants reopen a port by its
-    number, and Fast DDS reclaims a dead one itself when it does. Returns the removed paths."""
+    number, and Fast DDS reclaims a dead one itself when it does. ``among``: only these paths
+    (the segments of a participant known dead, for which ``min_age`` may be 0). Returns the
+    removed paths."""
     removed: list[str] = []
     try:
-        names = os.listdir(SHM_DIR)
+        names = os.listdir(SHM_DIR) if among is None else [os.path.basename(path) for path in among]
     except OSError:
         return removed
     uid, now = os.getuid(), time.time()

@@ -21,7 +21,7 @@ import socket
 import sys
 from typing import Any
 
-from . import _control
+from . import _control, _shm
 from .forkserver import MAX_MESSAGE, PRELOAD
 
 log = logging.getLogger("aiosugar.launcher")
@@ -98,6 +98,8 @@ class ForkServer:
         self._children: dict[int, ForkedChild] = {}
         self._early_exits: dict[int, int] = {}
         self._next_id = 0
+        #: this process's Fast DDS segments, for the template to remove if this process dies
+        self._own_segments: list[str] | None = None
 
     async def spawn(self, name: str) -> tuple[ForkedChild, int]:
         """Fork the process of component ``name``: the child, and the read end of its control pipe (the
@@ -115,7 +117,10 @@ class ForkServer:
         self._spawning[request_id] = answer
         try:
             env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-            message = {"spawn": request_id, "name": name, "env": env, "cwd": os.getcwd()}
+            if self._own_segments is None:  # the bridge is up by the first spawn; they never change
+                self._own_segments = sorted(_shm.own_segments(await _shm.snapshot(os.getpid())))
+            message = {"spawn": request_id, "name": name, "env": env, "cwd": os.getcwd(),
+                       "launcher_segments": self._own_segments}
             try:
                 await self._send(json.dumps(message).encode(), child_ends)
             except OSError as exc:  # it died under us

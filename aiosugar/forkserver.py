@@ -16,8 +16,8 @@ Protocol, over a ``SOCK_SEQPACKET`` socket pair (one datagram per JSON message):
 
 - launcher → template, first: ``{"sys_path": [...], "preload": [...]}``; the template answers
   ``{"ready": pid}`` or ``{"error": text}`` (and exits);
-- launcher → template: ``{"spawn": id, "name": component, "env": {...}, "cwd": path}`` with three
-  file descriptors
+- launcher → template: ``{"spawn": id, "name": component, "env": {...}, "cwd": path,
+  "launcher_segments": [...]}`` (the launcher's own Fast DDS segments) with three file descriptors
   (the child's stdin, its stdout+stderr, its control pipe); answer ``{"spawned": id,
   "pid": pid}`` or ``{"spawned": id, "error": text}``;
 - template → launcher, whenever a child ends: ``{"exited": pid, "returncode": code}``
@@ -111,6 +111,7 @@ def _serve(sock: socket.socket) -> int:
     """Fork on each request, report each child's end; until the launcher's end closes."""
     launcher = os.pidfd_open(os.getppid())
     children: set[int] = set()
+    launcher_segments: set[str] = set()
     closing = False
     wake_read, wake_write = os.pipe()
     os.set_blocking(wake_read, False)
@@ -127,15 +128,19 @@ def _serve(sock: socket.socket) -> int:
                     pass
                 children -= _reap(sock)
                 continue
-            message, fds, _, _ = socket.recv_fds(sock, MAX_MESSAGE, SPAWN_FDS)
+            try:
+                message, fds, _, _ = socket.recv_fds(sock, MAX_MESSAGE, SPAWN_FDS)
+            except ConnectionResetError:  # the launcher died with our reports unread: its end too
+                message, fds = b"", []
             if not message:
                 if not closing:
-                    _outlive_launcher(launcher, children, selector, wake_read)
+                    _outlive_launcher(launcher, children, selector, wake_read, launcher_segments)
                 return 0
             request = json.loads(message)
             if request.get("bye"):
                 closing = True
                 continue
+            launcher_segments.update(map(str, request.get("launcher_segments", ())))
             if len(fds) != SPAWN_FDS:
                 _close(fds)
                 _send(sock, {"spawned": request.get("spawn"), "error": f"expected {SPAWN_FDS} descriptors, "
@@ -155,7 +160,7 @@ def _serve(sock: socket.socket) -> int:
 
 
 def _outlive_launcher(launcher: int, children: set[int], selector: selectors.BaseSelector,
-                      wake_read: int) -> None:
+                      wake_read: int, launcher_segments: set[str]) -> None:
     """The launcher died: wait for its end (pidfd ``launcher``) and for ``children`` to end
     (their stdin ended with it), signalling those that outstay their grace, then remove the
     segments of dead participants."""
@@ -180,6 +185,7 @@ def _outlive_launcher(launcher: int, children: set[int], selector: selectors.Bas
     waiting.close()
     from . import _shm
 
+    _shm.remove_zombie_segments(min_age=0.0, among=launcher_segments)  # known dead: however young
     _shm.remove_zombie_segments()
 
 

@@ -56,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
         close_inherited(args.control_fd)
     signal.signal(signal.SIGPIPE, signal.SIG_IGN)  # a closed output pipe is a write error, not death
     launcher = None if FORKED else os.pidfd_open(os.getppid())
+    # its segments, to remove however young they are should it die (its bridge is up by now)
+    launcher_segments = set() if FORKED else _shm.own_segments(_shm.files_of(os.getppid()))
     relay = OutputRelay(fd_sink(os.dup(1)))
     relay.capture((1, 2))
     session = Session()
@@ -65,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         if launcher is not None and session.orphaned:
             # what the dead launcher or a killed sibling left: nobody else may remove it
             select.select([launcher], [], [], _ORPHAN_WAIT_S)  # its locks are released once it is gone
+            _shm.remove_zombie_segments(min_age=0.0, among=launcher_segments)
             _shm.remove_zombie_segments()
         sys.stdout.flush()
         sys.stderr.flush()

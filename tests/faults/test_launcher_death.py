@@ -107,8 +107,6 @@ class Outcome:
         self.children_left = children_left
         #: segments of the launcher itself still in /dev/shm then
         self.launcher_left = launcher_left
-        #: of those, what a dead-participant sweep (the next launcher's start) could not remove
-        self.unsweepable: set[str] = set()
         self.output = output
 
 
@@ -131,8 +129,6 @@ def signal_launcher(spawn: str, how: signal.Signals, mode: str) -> Outcome:
         recipe.end()
     outcome = Outcome(seconds, returncode, {path for path in theirs if os.path.exists(path)},
                       {path for path in launcher_own if os.path.exists(path)}, recipe.output.decode())
-    if outcome.launcher_left:
-        outcome.unsweepable = outcome.launcher_left - set(_shm.remove_zombie_segments())
     # ports the killed launcher never released: Fast DDS reclaims them, but they are ours to clean
     _shm.remove_orphans(everything)
     return outcome
@@ -143,20 +139,16 @@ def signal_launcher(spawn: str, how: signal.Signals, mode: str) -> Outcome:
 @pytest.mark.parametrize("spawn", ["fork", "exec"])
 def test_children_of_a_sigkilled_launcher_shut_down_cleanly_within_a_second(spawn: str, record) -> None:
     times = []
-    launcher_left = 0
     for _ in range(_RUNS):
         outcome = signal_launcher(spawn, signal.SIGKILL, "bringup")
         assert outcome.returncode == -signal.SIGKILL
         assert outcome.children_left == set(), f"segments of the children left: {outcome.children_left}"
-        # the launcher's own: removed by its fork server or its last child once they ended, or
-        # else (their sweep ran before the lock was free) by the next launcher's start
-        assert outcome.unsweepable == set(), f"segments of the launcher left: {outcome.unsweepable}"
-        launcher_left += bool(outcome.launcher_left)
+        # the launcher's own: removed by its fork server or its last child once they ended
+        assert outcome.launcher_left == set(), f"segments of the launcher left: {outcome.launcher_left}"
         times.append(outcome.seconds)
     median = statistics.median(times)
     print(f"{spawn}: children gone after launcher SIGKILL in {', '.join(f'{t:.2f}' for t in times)} s "
-          f"(median {median:.2f}); the launcher's segment left for the next start in {launcher_left} "
-          f"of {_RUNS} runs")
+          f"(median {median:.2f})")
     assert median < 1.0
     record(True, round(median, 2))
 
@@ -166,7 +158,7 @@ def test_a_plain_asyncio_run_recipe_killed_by_sigterm_leaves_no_segment(spawn: s
     """Without signal handling SIGTERM kills the launcher outright: the same as a SIGKILL."""
     outcome = signal_launcher(spawn, signal.SIGTERM, "asyncio")
     assert outcome.returncode == -signal.SIGTERM
-    assert outcome.children_left == set() and outcome.unsweepable == set()
+    assert outcome.children_left == set() and outcome.launcher_left == set()
     assert outcome.seconds < 5
     record(True, round(outcome.seconds, 2))
 
