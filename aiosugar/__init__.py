@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from . import actions, ros
+    from ._signals import run
     from .action import Action, MissingTriggerData
     from .component import BaseComponent
     from .conditions import Condition, MsgPath, SilentFor
@@ -61,6 +62,7 @@ _EXPORTS = {
     "Trigger": ".outcomes",
     "component_action": ".decorators",
     "component_fallback": ".decorators",
+    "run": "._signals",
 }
 #: public submodules
 _SUBMODULES = ("actions", "ros")
@@ -94,6 +96,7 @@ __all__ = [
     "component_action",
     "component_fallback",
     "ros",
+    "run",
 ]
 __version__ = "0.1.0"
 

@@ -2,7 +2,8 @@
 
 Launcher → child (the child's stdin, after the spec): ``{"id": n, "op": "start" | "stop" |
 "restart" | "execute", "kwargs": {...}}`` (``execute``: ``name`` and ``kwargs_json`` of an
-``execute_method`` request); end of stdin means "shut down and exit". Child → launcher (the
+``execute_method`` request); end of stdin means "shut down and exit", preceded by ``{"bye":
+true}`` when the launcher closes it (not when the launcher dies). Child → launcher (the
 control pipe): ``{"state": label}`` after attaching and after every lifecycle transition,
 ``{"config": state}`` after every accepted configuration change (``spec.config_state``: what a
 respawn restores), ``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per
@@ -18,9 +19,12 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import os
 from collections.abc import Mapping
 from typing import Any
+
+log = logging.getLogger("aiosugar.control")
 
 #: commands a component process accepts (the component's lifecycle actions)
 OPS = frozenset({"start", "stop", "restart", "execute"})
@@ -52,6 +56,16 @@ def settle(pending: Mapping[Any, asyncio.Future[Any]], key: Any, message: dict[s
         future.set_exception(RuntimeError(f"{who}: {message['error']}"))
     else:
         future.set_result(message.get(field))
+
+
+async def next_line(stream: asyncio.StreamReader, what: str) -> bytes:
+    """The next line of ``stream`` (``b""`` at its end); a line over the limit is logged, skipped
+    and not raised, so one bad line never ends the channel."""
+    while True:
+        try:
+            return await stream.readline()
+        except ValueError as exc:  # over the limit: the stream dropped what it had of the line
+            log.error("%s: a line over %d bytes skipped (%s)", what, LINE_LIMIT, exc)
 
 
 async def reader(fd: int) -> asyncio.StreamReader:

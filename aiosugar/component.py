@@ -26,6 +26,7 @@ from aiosugar_interfaces.srv import ExecuteMethod
 from rclpy.validate_node_name import validate_node_name
 
 from . import execute_method
+from ._log import bounded
 from ._numbers import is_positive_finite
 from ._waiters import RunWaiters
 from .action import Action
@@ -463,7 +464,7 @@ class BaseComponent:
         if wait_time is not None and (not is_positive_finite(wait_time, zero=True)
                                       or wait_time > self.max_restart_wait):
             raise ValueError(f"wait_time must be a number of seconds from 0 to {self.max_restart_wait:g}, "
-                             f"not {execute_method.cut(repr(wait_time))}")
+                             f"not {bounded(repr(wait_time))}")
         return await self._transition(self._restart(wait_time))
 
     async def _restart(self, wait_time: float | None) -> bool:
@@ -488,7 +489,7 @@ class BaseComponent:
         unknown = [name for name in params_names if name not in known]
         if unknown:
             raise ValueError(f"component '{self.node_name}' has no configuration field "
-                             f"{execute_method.cut(', '.join(map(str, unknown)))} "
+                             f"{bounded(', '.join(map(str, unknown)))} "
                              f"(fields: {', '.join(sorted(known))})")
         config = attrs.evolve(self.config, **dict(zip(params_names, new_values, strict=True)))
         self.check_config(config)

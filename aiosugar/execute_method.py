@@ -26,6 +26,7 @@ from typing import Any
 import anyio
 from aiosugar_interfaces.srv import ExecuteMethod
 
+from ._log import PEER_TEXT_LIMIT, bounded
 from .action import Action
 from .decorators import action_info
 from .errors import RemoteActionError
@@ -37,13 +38,9 @@ MAX_REQUEST_BYTES = 1 << 20
 #: default cap on how deep arrays and objects nest in ``kwargs_json``
 MAX_JSON_DEPTH = 64
 #: how much of a peer's input an error message or log line quotes
-_ECHO_CHARS = 200
+_ECHO_CHARS = PEER_TEXT_LIMIT
 _MAX_NAME = 256
 
-
-def cut(text: str, limit: int = _ECHO_CHARS) -> str:
-    """``text``, or its first ``limit`` characters and how long it was."""
-    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def _depth_over(value: Any, limit: int) -> bool:
@@ -76,7 +73,7 @@ def parse_kwargs(kwargs_json: str, max_bytes: int = MAX_REQUEST_BYTES,
     except RecursionError:
         raise ValueError(f"kwargs_json nests deeper than the limit of {max_depth}") from None
     except ValueError as exc:
-        raise ValueError(cut(str(exc))) from None
+        raise ValueError(bounded(str(exc))) from None
     if not isinstance(kwargs, dict):
         raise ValueError(f"expected a JSON object, got {type(kwargs).__name__}")
     if _depth_over(kwargs, max_depth):
@@ -90,7 +87,7 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
     name = request.name
     if len(name) > _MAX_NAME or action_info(getattr(type(component), name, None)) is None:
         response.error_msg = (f"component '{component.node_name}' does not have a method with requested "
-                              f"name '{cut(name)}' decorated with @component_action or "
+                              f"name '{bounded(name)}' decorated with @component_action or "
                               "@component_fallback")
         return response
     try:
@@ -108,7 +105,7 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
             result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs),
                                                     abandon_on_cancel=True)
     except Exception as exc:
-        reason = cut(f"{type(exc).__name__}: {exc}", 2 * _ECHO_CHARS)
+        reason = bounded(f"{type(exc).__name__}: {exc}", 2 * _ECHO_CHARS)
         log.warning("%s: execute_method '%s' raised %s", component.node_name, name, reason)
         response.error_msg = f"'{name}' raised {reason}"
         return response
@@ -166,7 +163,7 @@ def result_of(response: ExecuteMethod.Response, component: str, name: str) -> An
             return json.loads(response.response_json)
         except (ValueError, RecursionError) as exc:
             raise RemoteActionError("ExecuteMethodError", f"component '{component}': unreadable answer to "
-                                    f"'{name}': {cut(f'{type(exc).__name__}: {exc}')}") from None
+                                    f"'{name}': {bounded(f'{type(exc).__name__}: {exc}')}") from None
     if not response.success:
         raise RemoteActionError("ExecuteMethodError", f"component '{component}': {response.error_msg}")
     if response.error_msg:  # it ran, but its result could not come back

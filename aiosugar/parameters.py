@@ -24,17 +24,14 @@ import attrs
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.parameter import Parameter
 
+from ._log import bounded
+
 log = logging.getLogger("aiosugar.component")
 _SIMPLE = (bool, int, float, str)
 #: seconds a set request from another thread waits for the loop to apply it before it is answered
 APPLY_WAIT_S = 2.0
 #: the longest string a parameter of a configuration field takes
 MAX_STRING_CHARS = 1 << 16
-_ECHO_CHARS = 200
-
-
-def _cut(text: str) -> str:
-    return text if len(text) <= _ECHO_CHARS else f"{text[:_ECHO_CHARS]}... ({len(text)} characters)"
 
 
 def _refusal(name: str, current: Any, value: Any) -> str | None:
@@ -115,7 +112,7 @@ class ConfigParameters:
         try:
             self._component.check_config(attrs.evolve(config, **changes))
         except (TypeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=_cut(str(exc)))
+            return SetParametersResult(successful=False, reason=bounded(str(exc)))
         return SetParametersResult(successful=True)
 
     def _on_stored(self, parameters: list[Parameter]) -> None:
@@ -139,8 +136,8 @@ class ConfigParameters:
             config = attrs.evolve(self._component.config, **changes)
             self._component.check_config(config)
         except (TypeError, ValueError) as exc:  # the config changed since the request was checked
-            log.error("%s: parameters %s not applied: %s", self._component.node_name, _cut(repr(changes)),
-                      _cut(str(exc)))
+            log.error("%s: parameters %s not applied: %s", self._component.node_name, bounded(repr(changes)),
+                      bounded(str(exc)))
             self.sync()  # the parameters show the config in use
         else:
             self._component._use_config(config, sync_parameters=False)

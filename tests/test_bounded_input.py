@@ -13,9 +13,10 @@ import pytest
 from std_msgs.msg import Float32
 
 from aiosugar import Action, Event, EventEngine, Topic
+from aiosugar._log import bounded as cut
 from aiosugar._numbers import is_positive_finite
 from aiosugar.config import read_sections
-from aiosugar.execute_method import MAX_JSON_DEPTH, cut, parse_kwargs
+from aiosugar.execute_method import MAX_JSON_DEPTH, parse_kwargs
 from aiosugar.parameters import MAX_STRING_CHARS, _refusal
 
 from .waiting import until
