@@ -28,15 +28,17 @@ from ._waiters import RunWaiters
 from .action import Action
 from .config import ComponentConfig
 from .decorators import component_action
+from .delivery import BridgeInbox
 from .engine import EventEngine
 from .errors import EngineStoppedError
 from .events import Event
 from .fallbacks import ComponentFallbacks, FallbackRunner, FallbacksState
-from .outcomes import EventRun
+from .outcomes import EventRun, Trigger
 from .parameters import ConfigParameters
 from .ros.abc import RosBridge, Subscription
 from .ros.timers import LoopTimer
 from .ros.types import resolve_type
+from .routing import is_bridge_event
 from .status import Status, StatusPublisher
 from .topics import Topic
 
@@ -110,6 +112,8 @@ class BaseComponent:
         self._events: list[tuple[Event, list[Action]]] = []
         self._routed: list[tuple[Event, list[Action]]] = []
         self._engine: EventEngine | None = None
+        #: event id → the inbox of a bridge routed here (while active)
+        self._inboxes: dict[str, BridgeInbox] = {}
         self._runs = RunWaiters()  # outlives the engine: wait_for works while inactive too
         self._subscriptions: list[Subscription] = []
         self._timer: LoopTimer | None = None
@@ -242,10 +246,15 @@ class BaseComponent:
             self._subscriptions.append(node.subscribe(topic.name, topic.ros_msg_type, topic.qos_profile,
                                                       handler=functools.partial(self._on_input, topic.name)))
         if self._events or self._routed:
-            self._engine = EventEngine(node, on_run=self._on_run)
-            for event, actions in [*self._events, *self._routed]:
+            events = [*self._events, *self._routed]
+            bridges = [event for event, _ in events if is_bridge_event(event)]
+            self._engine = EventEngine(node, on_run=self._on_run, on_discard=self._on_discard,
+                                       unsubscribed=[event.topic.name for event in bridges])  # type: ignore[union-attr]
+            for event, actions in events:
                 self._engine.add(event, actions)
             await self._engine.__aenter__()
+            for event in bridges:  # subscribed once the engine runs: each trigger is fed to it
+                self._inboxes[event.id] = BridgeInbox(node, event.topic, self._engine.feed)  # type: ignore[arg-type]
         if self.config.run_type == "timed" and self._has_steps():
             self._timer = node.timer(1.0 / self.config.loop_rate, self._step)
         elif self.config.run_type == "server":
@@ -282,9 +291,14 @@ class BaseComponent:
         if self._main_action is not None:
             action_server, self._main_action = self._main_action, None
             await action_server.close()
+        for inbox in self._inboxes.values():
+            inbox.stop()  # nothing more is fed; runs the engine cuts short are still acknowledged
         if self._engine is not None:
             engine, self._engine = self._engine, None
             await engine.__aexit__(None, None, None)
+        inboxes, self._inboxes = self._inboxes, {}
+        for inbox in inboxes.values():
+            inbox.close()
         for subscription in self._subscriptions:
             subscription.close()
         self._subscriptions.clear()
@@ -300,11 +314,20 @@ class BaseComponent:
         """A run of one of its events: waiters get it; an action that failed is an algorithm
         failure of this component, named after the action (its fallbacks can take over)."""
         self._runs.resolve(run)
+        inbox = self._inboxes.get(run.event.id)
+        if inbox is not None:
+            inbox.finished(run.trigger)
         failed = next((outcome for outcome in run.outcomes if outcome.error is not None), None)
         if failed is not None:
             error = failed.error
             self.health_status.set_fail_algorithm(
                 [failed.action], msg=f"action '{failed.action}' failed: {type(error).__name__}: {error}")
+
+    def _on_discard(self, trigger: Trigger) -> None:
+        """A trigger its event's busy policy dropped or replaced: a forwarded one is done with."""
+        inbox = self._inboxes.get(trigger.event.id)
+        if inbox is not None:
+            inbox.finished(trigger)
 
     def _has_steps(self) -> bool:
         """A ``timed`` component without its own step runs no timer (100 Hz of nothing costs ~1 % CPU)."""

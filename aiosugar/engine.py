@@ -176,7 +176,8 @@ class EventEngine:
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
     TTLs (deadline timers sleep on the loop's clock, so a replaced clock should advance like it,
     e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
-    (on the loop; it must not block).
+    and ``on_discard`` with every trigger a busy policy dropped or replaced (on the loop; they must
+    not block). ``unsubscribed``: topic keys the engine does not subscribe to (the caller feeds them).
 
     A deadline event (``Event(topic.silent_for(s))``) is armed when the engine starts (or when it
     is added to a running engine): it fires once ``s`` seconds after the last message of the topic,
@@ -189,7 +190,9 @@ class EventEngine:
     def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
                  sync_workers: int = 10, shutdown_grace: float = 5.0, trace: bool = True,
                  clock: Callable[[], float] = time.monotonic,
-                 on_run: Callable[[EventRun], None] | None = None) -> None:
+                 on_run: Callable[[EventRun], None] | None = None,
+                 on_discard: Callable[[Trigger], None] | None = None,
+                 unsubscribed: Iterable[str] = ()) -> None:
         if sync_workers < 1:
             raise ValueError(f"sync_workers must be >= 1, not {sync_workers}")
         self.node = node
@@ -214,6 +217,9 @@ class EventEngine:
         self._listeners = RunListeners()
         self._waiters = RunWaiters()
         self._on_run = on_run
+        self._on_discard = on_discard
+        #: topic keys the engine does not subscribe to: whoever made it feeds them
+        self._unsubscribed = frozenset(unsubscribed)
         self._bound: dict[SystemAction, Action] = {}
         self._trace: Any = None
 
@@ -335,7 +341,7 @@ class EventEngine:
     def _activate(self, watch: _Watch) -> None:
         assert self._tg is not None
         watch.runner = EventRunner(watch.event, watch.actions, self._limiter, self._traced, self._finished,
-                                   watch.stats, self.owner)
+                                   watch.stats, self.owner, self._on_discard)
         self._tg.start_soon(watch.runner.serve, name=f"aiosugar-event:{watch.event.name}")
         rate = watch.event.check_rate
         if rate is not None:
@@ -348,7 +354,7 @@ class EventEngine:
             self._arm(watch.deadline, watch.deadline.seconds)
 
     def _subscribe(self, key: str) -> None:
-        if self.node is None or key in self._subscriptions:
+        if self.node is None or key in self._subscriptions or key in self._unsubscribed:
             return
         topic = self._topics[key]
         self._subscriptions[key] = self.node.subscribe(key, topic.ros_msg_type, topic.qos_profile,

@@ -193,6 +193,13 @@ class Launcher:
             raise
         return self
 
+    def _process_changed(self, name: str, what: str) -> None:
+        """A component process died (``down``), is back after a respawn, or is ``gone``: the
+        Monitor's bridges to it hold, resend or drop their triggers (see ``aiosugar.delivery``)."""
+        monitor = self._monitor
+        if monitor is not None:
+            getattr(monitor, f"component_{what}")(name)
+
     def _component_routes(self, plan: RoutingPlan) -> dict[str, list[tuple[Event, list[Action]]]]:
         """Per component, the events it watches: its topic events and its side of each bridge."""
         routed = {name: [(r.event, list(r.actions)) for r in routes]

@@ -2,31 +2,24 @@
 
 from __future__ import annotations
 
-import asyncio
-import itertools
 from typing import Any
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
 
 from .action import Action
+from .delivery import BRIDGE_BACKLOG, BRIDGE_MATCH_TIMEOUT_S, BRIDGE_QOS, BridgeLink
 from .engine import EventEngine
 from .events import Event
 from .ros.abc import RosBridge
 from .routing import MONITOR_NODE, BridgeRoute, RoutingPlan
 from .topics import Topic
 
-#: Bridge topics: reliable and volatile. A trigger waits (up to ``BRIDGE_MATCH_TIMEOUT_S``) for the
-#: component to subscribe, so none is lost before it does; transient-local would instead replay old
-#: triggers each time the component is activated again. Each message carries a sequence number.
-BRIDGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-BRIDGE_MATCH_TIMEOUT_S = 30.0
-_MATCH_POLL_S = 0.01
+__all__ = ["BRIDGE_BACKLOG", "BRIDGE_MATCH_TIMEOUT_S", "BRIDGE_QOS", "Monitor", "bridge_event"]
 
 
 def bridge_event(route: BridgeRoute) -> Event:
-    """The component's side of a bridge: every message on the bridge topic fires the actions."""
+    """The component's side of a bridge: every trigger delivered on the bridge topic fires the
+    actions (its ``BridgeInbox`` feeds them, once each)."""
     event = route.event
     return Event(Topic(route.topic, UInt64, qos_profile=BRIDGE_QOS), busy=event.busy,
                  keep_event_delay=event.keep_event_delay, name=f"{event.name}@{route.component}")
@@ -34,34 +27,41 @@ def bridge_event(route: BridgeRoute) -> Event:
 
 class Monitor:
     """Runs the Monitor's part of a routing plan on a node named ``monitor``: system actions,
-    the Launcher's actions (same loop: an in-process hand-off), and one long-lived publisher per
-    bridge topic that signals a callable event's trigger to its component."""
+    the Launcher's actions (same loop: an in-process hand-off), and one ``BridgeLink`` per bridge
+    topic that forwards a callable event's triggers to its component until it is done with them
+    (see ``aiosugar.delivery``)."""
 
     def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "") -> None:
         self.node = bridge.create_node(MONITOR_NODE, namespace)
         self.engine = EventEngine(self.node)
+        #: component name → the links forwarding triggers to it
+        self.links: dict[str, list[BridgeLink]] = {}
         for route in (*plan.monitor, *plan.launcher):
             self.engine.add(route.event, list(route.actions))
         for bridge_route in plan.bridges:
-            self.engine.add(bridge_route.event, self._signal(bridge_route))
+            self._forward(bridge_route)
 
-    def _signal(self, route: BridgeRoute) -> Action:
-        publisher = self.node.publisher(route.topic, UInt64, BRIDGE_QOS)
-        sequence = itertools.count(1)
+    def _forward(self, route: BridgeRoute) -> None:
+        """The Monitor's action for a bridge: hand each trigger to the route's ``BridgeLink``."""
+        link = BridgeLink(self.node, route.topic, route.component, route.event.name, route.event.busy)
+        self.engine.add(route.event, Action(link.signal, name=f"bridge({route.topic})"))
+        link.stats = self.engine.stats(route.event)  # the event's counters in the Monitor
+        self.links.setdefault(route.component, []).append(link)
 
-        async def signal() -> int:
-            try:
-                async with asyncio.timeout(BRIDGE_MATCH_TIMEOUT_S):
-                    while publisher.get_subscription_count() == 0:  # no graph event in Jazzy
-                        await asyncio.sleep(_MATCH_POLL_S)
-            except TimeoutError:
-                raise TimeoutError(f"component '{route.component}' did not subscribe to {route.topic} "
-                                   f"within {BRIDGE_MATCH_TIMEOUT_S} s; trigger not delivered") from None
-            number = next(sequence)
-            publisher.publish(UInt64(data=number))
-            return number
+    def component_down(self, name: str) -> None:
+        """``name``'s process died (it is being respawned): its triggers wait, by busy policy."""
+        for link in self.links.get(name, ()):
+            link.down()
 
-        return Action(signal, name=f"bridge({route.topic})")
+    def component_back(self, name: str) -> None:
+        """``name``'s process was respawned: its links send it every trigger it is not done with."""
+        for link in self.links.get(name, ()):
+            link.back()
+
+    def component_gone(self, name: str) -> None:
+        """``name`` will not come back (given up on, or no respawn): its triggers are dropped."""
+        for link in self.links.get(name, ()):
+            link.gone()
 
     async def __aenter__(self) -> Monitor:
         await self.engine.__aenter__()
@@ -71,4 +71,9 @@ class Monitor:
         try:
             await self.engine.__aexit__(*exc_info)
         finally:
-            self.node.destroy()
+            try:
+                for links in self.links.values():
+                    for link in links:
+                        await link.aclose()
+            finally:
+                self.node.destroy()

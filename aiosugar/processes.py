@@ -46,10 +46,14 @@ class ComponentProcesses:
     def __init__(self, specs: dict[str, bytes], policy: RespawnPolicy | None = None,
                  liveness_timeout: float | None = None, start_timeout: float = 60.0,
                  ready: Callable[[str], Awaitable[None]] | None = None,
-                 preload: tuple[str, ...] = ()) -> None:
+                 preload: tuple[str, ...] = (),
+                 on_change: Callable[[str, str], None] | None = None) -> None:
         """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
         back (the launcher's own bringup awaits it beside its activation phase). ``preload``: the
-        modules of the component classes, which the fork server imports once for every child."""
+        modules of the component classes, which the fork server imports once for every child.
+        ``on_change(name, what)`` is told, on the loop, when a process died unexpectedly and is
+        to be respawned (``down``), is back after a respawn (``back``: ACTIVE again if it was),
+        or will not come back (``gone``: no respawn policy, exit code 0, or given up on)."""
         forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
         self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
         self._processes = {name: self._process(name, spec) for name, spec in specs.items()}
@@ -57,6 +61,7 @@ class ComponentProcesses:
         self._liveness_timeout = liveness_timeout
         self._start_timeout = start_timeout
         self._ready = ready
+        self._on_change = on_change
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
@@ -122,11 +127,18 @@ class ComponentProcesses:
         if process.returncode != 0:
             self._track(self._note_ports())
         if self._respawner is None:
+            self._tell(process.name, "gone")
             return
         if process.returncode == 0:
             log.error("component '%s' exited with code 0 without being asked: not respawned", process.name)
+            self._tell(process.name, "gone")
             return
+        self._tell(process.name, "down")
         self._respawner.failed(process.name, process.how_it_ended)
+
+    def _tell(self, name: str, what: str) -> None:
+        if self._on_change is not None:
+            self._on_change(name, what)
 
     async def _note_ports(self) -> None:
         """A child that died uncleanly held the ports of every participant it talked to; this
@@ -164,12 +176,14 @@ class ComponentProcesses:
             log.debug("component '%s' died while being respawned", name)
             return
         log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
+        self._tell(name, "back")
 
     async def _reap(self, old: ComponentProcess) -> None:
         await old.close(0.0)  # it has exited: its last output, and its shared memory if it was killed
         self.leftovers |= old.leftovers
 
     def _give_up(self, name: str, why: str) -> None:
+        self._tell(name, "gone")
         self._giveup.publish(ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
                                              msg=f"component '{name}' {why}; not respawned again",
                                              src_components=[name]))

@@ -29,6 +29,8 @@ from .events import Event, component_owner
 #: built-in component actions that change the lifecycle (routed like ``actions.start`` & co.)
 LIFECYCLE_METHODS = frozenset({"start", "stop", "restart"})
 MONITOR_NODE = "monitor"
+#: the namespace of bridge topics
+BRIDGE_PREFIX = "/event_bridge/"
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,12 @@ class RoutingPlan:
 
 
 def bridge_topic(event: Event, component: str) -> str:
-    return f"/event_bridge/e_{event.id}_{component}"
+    return f"{BRIDGE_PREFIX}e_{event.id}_{component}"
+
+
+def is_bridge_event(event: Event) -> bool:
+    """True for the component's side of a bridge (an on-any event on a bridge topic)."""
+    return event.topic is not None and event.topic.name.startswith(BRIDGE_PREFIX)
 
 
 def route(events_actions: Mapping[Event, Action | Sequence[Action]],

@@ -76,7 +76,9 @@ class EventRunner:
 
     def __init__(self, event: Event, actions: list[Action], limiter: anyio.CapacityLimiter,
                  traced: Callable[[ActionOutcome, Trigger | None], None],
-                 finished: Callable[[EventRun], None], stats: EventStats, owner: str) -> None:
+                 finished: Callable[[EventRun], None], stats: EventStats, owner: str,
+                 discarded: Callable[[Trigger], None] | None = None) -> None:
+        """``discarded`` is called with each trigger the busy policy drops or replaces (never run)."""
         self.event = event
         self.actions = actions
         self.inert = False
@@ -85,6 +87,7 @@ class EventRunner:
         self._finished = finished
         self._stats = stats
         self._owner = owner
+        self._discarded = discarded
         self._busy = False
         #: the trigger that made an idle event busy, until ``serve`` starts it
         self._accepted: Trigger | None = None
@@ -110,6 +113,8 @@ class EventRunner:
             _limited.log(logging.INFO, f"drop:{self._owner}:{self.event.id}",
                          "%s: event '%s' is busy: trigger dropped (%d dropped so far; busy='drop')",
                          self._owner, self.event.name, self._stats.dropped)
+            if self._discarded is not None:
+                self._discarded(trigger)
         elif policy == "queue":
             self._pending.append(trigger)
             if len(self._pending) % _QUEUE_WARNING == 0:
@@ -118,6 +123,9 @@ class EventRunner:
         elif policy == "latest" or self._scope is None:  # restart while waiting: newest wins
             self._replace_pending(trigger, replace_accepted=policy == "restart")
         else:  # restart while the actions run: cut them short
+            if self._discarded is not None:
+                for replaced in self._pending:
+                    self._discarded(replaced)
             self._pending.clear()
             self._pending.append(trigger)
             self._stats.restarted += 1
@@ -125,12 +133,14 @@ class EventRunner:
 
     def _replace_pending(self, trigger: Trigger, replace_accepted: bool) -> None:
         if replace_accepted and self._accepted is not None:  # accepted but not started yet
-            self._accepted = trigger
+            replaced, self._accepted = self._accepted, trigger
         elif self._pending:
-            self._pending[-1] = trigger
+            replaced, self._pending[-1] = self._pending[-1], trigger
         else:
             self._pending.append(trigger)
             return
+        if self._discarded is not None:
+            self._discarded(replaced)
         self._stats.coalesced += 1
         log.debug("%s: event '%s': pending trigger replaced by a newer one", self._owner, self.event.name)
 

@@ -1,0 +1,222 @@
+"""Triggers the Monitor forwards to a component process survive its respawn.
+
+A callable event polled by the Monitor (10 triggers a second, 15 in all) runs a component action
+in a component process (flow 5 of the seed). The process is SIGKILLed while triggers keep firing
+(mid-run, with triggers queued in it), respawned, and every trigger is accounted for: with
+``busy="queue"`` each runs exactly once, in order, after the component is back (the one whose run
+the kill cut short runs again from its start); with ``drop`` and ``latest`` those the policy
+discards while it is down are counted in the Monitor's stats of the event; a component given up on
+has its triggers counted as dropped. The action writes ``start N`` / ``end N`` lines (N: the
+trigger's sequence number, read from the bridge message) to a file, which outlives the process.
+
+Routed topic events need none of this: the component evaluates them itself, so a trigger exists
+only in its own process (one that fires while it is dead never fires; see the test at the end).
+"""
+
+import asyncio
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+from std_msgs.msg import UInt64
+
+from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, component_action
+from aiosugar.routing import bridge_topic
+
+from ..waiting import until
+
+TRIGGERS = 15
+RATE_HZ = 10.0
+NAME = "ledger"
+
+
+class Ledger(BaseComponent):
+    """Writes ``start N`` and ``end N`` around each run of its action (``hold`` seconds apart)."""
+
+    def __init__(self, name: str = NAME) -> None:
+        super().__init__(name, config=ComponentConfig(run_type="event"))
+
+    @component_action
+    async def note(self, path: str, number: int, hold: float) -> int:
+        _append(path, f"start {number}")
+        if hold:
+            await asyncio.sleep(hold)
+        _append(path, f"end {number}")
+        return number
+
+    @component_action
+    def counts(self) -> dict[str, int]:
+        """Drops and coalesced triggers of its bridge events, in this process."""
+        engine = self.engine
+        totals = {"dropped": 0, "coalesced": 0}
+        if engine is None:
+            return totals
+        for event, _ in self._routed:
+            stats = engine.stats(event)
+            totals["dropped"] += stats.dropped
+            totals["coalesced"] += stats.coalesced
+        return totals
+
+
+def _append(path: str, line: str) -> None:
+    with open(path, "a") as ledger:
+        ledger.write(line + "\n")
+
+
+class Firing:
+    """A callable that is True ``TRIGGERS`` times once armed (one trigger per poll)."""
+
+    def __init__(self) -> None:
+        self.armed = False
+        self.fired = 0
+
+    def __call__(self) -> bool:
+        if not self.armed or self.fired >= TRIGGERS:
+            return False
+        self.fired += 1
+        return True
+
+
+def lines(path: Path, kind: str) -> list[int]:
+    if not path.exists():
+        return []
+    return [int(line.split()[1]) for line in path.read_text().splitlines() if line.startswith(kind + " ")]
+
+
+@pytest.fixture(params=["fork", "exec"])
+def spawn_mode(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
+    monkeypatch.setenv("AIOSUGAR_SPAWN", request.param)
+    yield request.param
+
+
+def system(busy: str, path: Path, hold: float, multiprocessing: bool = True,
+           max_retries: int = 3) -> tuple[Launcher, Event, Firing, Ledger]:
+    firing = Firing()
+    event = Event(firing, check_rate=RATE_HZ, busy=busy, name=f"tick_{busy}")
+    ledger = Ledger()
+    number = Topic(bridge_topic(event, NAME), UInt64).msg.data  # the trigger's sequence number
+    launcher = Launcher()
+    launcher.add_pkg([ledger], multiprocessing=multiprocessing,
+                     events_actions={event: Action(ledger.note, args=(str(path), number, hold))})
+    if multiprocessing:
+        launcher.on_process_fail(max_retries=max_retries, backoff=0.1)
+    return launcher, event, firing, ledger
+
+
+async def kill_when(launcher: Launcher, check: Callable[[], bool], what: str) -> tuple[object, float]:
+    await until(check, 30, what)
+    old = launcher._processes[NAME]
+    os.kill(old.pid, signal.SIGKILL)
+    await asyncio.wait_for(old.exited(), 10)
+    return old, time.monotonic()
+
+
+async def back(launcher: Launcher, old: object) -> None:
+    await until(lambda: launcher._processes[NAME] is not old
+                and launcher._processes[NAME].lifecycle_state == "active", 20, "ACTIVE again")
+
+
+@pytest.mark.slow
+async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn(
+        spawn_mode: str, tmp_path: Path, record) -> None:
+    path = tmp_path / "ledger.txt"
+    launcher, event, firing, _ = system("queue", path, hold=0.2)
+    async with launcher:
+        firing.armed = True
+        # killed mid-run (a start without its end), with triggers queued in the process
+        old, killed = await kill_when(launcher, lambda: len(lines(path, "start")) >= 4, "4 runs started")
+        assert firing.fired < TRIGGERS, "the kill came after the last trigger"
+        interrupted = set(lines(path, "start")) - set(lines(path, "end"))
+        await back(launcher, old)
+        await until(lambda: len(lines(path, "end")) >= TRIGGERS, 30, f"{TRIGGERS} runs ended")
+        delivered = time.monotonic() - killed
+        link = launcher.monitor.links[NAME][0]
+        await until(lambda: link.pending == 0, 10, "every trigger acknowledged")  # nothing resent after
+        stats = launcher.monitor.engine.stats(event)
+    ends, starts = lines(path, "end"), lines(path, "start")
+    assert ends == list(range(1, TRIGGERS + 1)), ends
+    assert interrupted and all(starts.count(n) == 2 for n in interrupted), (interrupted, starts)
+    assert sorted(set(starts)) == ends and len(starts) == TRIGGERS + len(interrupted)
+    assert (stats.triggers, stats.dropped, stats.coalesced) == (TRIGGERS, 0, 0)
+    record(f"yes: {len(ends)} of {TRIGGERS} delivered once, 0 lost ({len(interrupted)} interrupted run "
+           "run again)", delivered)
+
+
+@pytest.mark.slow
+async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path: Path, record) -> None:
+    path = tmp_path / "ledger.txt"
+    launcher, event, firing, ledger = system("drop", path, hold=0.0)
+    async with launcher:
+        firing.armed = True
+        old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3, "3 runs")
+        fired_before = firing.fired
+        await back(launcher, old)
+        await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
+        stats = launcher.monitor.engine.stats(event)
+        link = launcher.monitor.links[NAME][0]
+        await until(lambda: link.pending == 0, 10, "nothing pending on the bridge")
+        here = await launcher.execute(Action(ledger.counts))
+        seconds = time.monotonic() - killed
+    ends = lines(path, "end")
+    assert fired_before < TRIGGERS
+    assert len(ends) == len(set(ends)), ends  # none twice
+    assert stats.dropped > 0  # fired while it was down
+    assert len(ends) + stats.dropped + here["dropped"] == TRIGGERS, (ends, stats, here)
+    record(f"yes: {len(ends)} run, {stats.dropped + here['dropped']} counted dropped, 0 lost", seconds)
+
+
+@pytest.mark.slow
+async def test_latest_only_the_newest_trigger_fired_while_down_runs(tmp_path: Path, record) -> None:
+    path = tmp_path / "ledger.txt"
+    launcher, event, firing, ledger = system("latest", path, hold=0.0)
+    async with launcher:
+        firing.armed = True
+        old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3, "3 runs")
+        await back(launcher, old)
+        await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
+        link = launcher.monitor.links[NAME][0]
+        await until(lambda: link.pending == 0, 10, "nothing pending on the bridge")
+        stats = launcher.monitor.engine.stats(event)
+        here = await launcher.execute(Action(ledger.counts))
+        seconds = time.monotonic() - killed
+    ends = lines(path, "end")
+    assert ends == sorted(set(ends)), ends  # in order, none twice
+    assert stats.coalesced > 0 and stats.dropped == 0
+    assert ends[-1] == TRIGGERS  # the newest always runs
+    assert len(ends) + stats.coalesced + here["coalesced"] + here["dropped"] == TRIGGERS, (ends, stats, here)
+    record(f"yes: {len(ends)} run, {stats.coalesced + here['coalesced']} counted coalesced, 0 lost", seconds)
+
+
+@pytest.mark.slow
+async def test_a_component_given_up_on_has_its_triggers_counted_dropped(tmp_path: Path, record) -> None:
+    path = tmp_path / "ledger.txt"
+    launcher, event, firing, _ = system("queue", path, hold=0.2, max_retries=0)
+    async with launcher:
+        firing.armed = True
+        _, killed = await kill_when(launcher, lambda: len(lines(path, "start")) >= 3, "3 runs started")
+        await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
+        stats = launcher.monitor.engine.stats(event)
+        seconds = time.monotonic() - killed
+    ends = lines(path, "end")
+    assert stats.dropped > 0
+    assert len(ends) + stats.dropped == TRIGGERS, (ends, stats)
+    record(f"gave up, as specified: {len(ends)} run, {stats.dropped} counted dropped, 0 lost", seconds)
+
+
+@pytest.mark.parametrize("busy", ["queue", "drop", "latest"])
+async def test_in_process_parity_every_trigger_accounted_for(busy: str, tmp_path: Path) -> None:
+    """In-process components are not respawned: the same counts without a kill (quick actions:
+    the component is never busy, so every trigger runs)."""
+    path = tmp_path / "ledger.txt"
+    launcher, event, firing, _ = system(busy, path, hold=0.0, multiprocessing=False)
+    async with launcher:
+        firing.armed = True
+        await until(lambda: len(lines(path, "end")) >= TRIGGERS, 30, f"{TRIGGERS} runs")
+        link = launcher.monitor.links[NAME][0]
+        await until(lambda: link.pending == 0, 10, "every trigger acknowledged")
+        stats = launcher.monitor.engine.stats(event)
+    assert lines(path, "end") == list(range(1, TRIGGERS + 1))
+    assert (stats.triggers, stats.dropped, stats.coalesced) == (TRIGGERS, 0, 0)
