@@ -14,7 +14,10 @@ A callable event with a component action is evaluated by the Monitor and run by 
 The Monitor sends only while it knows the component's reader matched: a probe (sequence number 0)
 repeated with backoff until it is answered, then every trigger not done yet, in order. It probes
 again when a trigger is not ``received`` within ``RESEND_S`` (the component was deactivated) and
-when the launcher reports the component's process back after a respawn.
+when the launcher reports the component's process back after a respawn. An inbox takes no
+trigger before the first probe it answers (a new reader can match while the Monitor still sends
+to the old one): one reliable writer delivers in order, so the component gets them in the order
+they fired.
 
 Across a respawn (the launcher reports the process ``down`` when it dies and ``back`` when it is
 respawned, ACTIVE again if it was):
@@ -96,11 +99,13 @@ class BridgeLink:
         #: ``unmatched`` (the reader is not known to be matched: probing), ``up``, ``down`` (its
         #: process died, not back yet), ``gone`` (given up on), ``closed``
         self.state = "unmatched"
-        #: sequence number → monotonic time it was sent, None once received (not done yet)
-        self._sent: OrderedDict[int, float | None] = OrderedDict()
+        #: sent and not done yet
+        self._sent: set[int] = set()
+        #: sent and not received yet → loop time it was sent, oldest first
+        self._unreceived: OrderedDict[int, float] = OrderedDict()
         #: sequence numbers not sent yet, in order
         self._held: deque[int] = deque()
-        self._acked = asyncio.Event()
+        self._matched = asyncio.Event()
         self._pump: asyncio.Task[None] | None = None
         self._deadline = 0.0
 
@@ -192,6 +197,7 @@ class BridgeLink:
     def _discard_pending(self, why: str) -> None:
         count = self.pending
         self._sent.clear()
+        self._unreceived.clear()
         self._held.clear()
         if count:
             self._drop(count, why)
@@ -199,29 +205,31 @@ class BridgeLink:
     # -- sending and acknowledgements --------------------------------------------------------
 
     def _send(self, number: int) -> None:
-        self._sent[number] = asyncio.get_running_loop().time()
+        self._sent.add(number)
+        self._unreceived[number] = asyncio.get_running_loop().time()
         self._publisher.publish(UInt64(data=number))
 
     def _flush(self) -> None:
         """The reader is matched: every trigger not done, then the held ones, in order."""
         self.state = "up"
+        self._unreceived.clear()
         for number in sorted(self._sent):
-            self._sent.move_to_end(number)
             self._send(number)
         while self._held:
             self._send(self._held.popleft())
+        self._matched.set()  # the pump watches receipts from now on
 
     def _on_ack(self, msg: UInt64) -> None:
         value = int(msg.data)
         number = value & ~ACK_DONE
         if value & ACK_DONE:
-            self._sent.pop(number, None)
+            self._sent.discard(number)
+            self._unreceived.pop(number, None)
         elif number == PROBE:
             if self.state == "unmatched":
                 self._flush()
-        elif number in self._sent:
-            self._sent[number] = None
-        self._acked.set()
+        else:
+            self._unreceived.pop(number, None)
 
     def _start_pump(self) -> None:
         if self._pump is None or self._pump.done():
@@ -242,17 +250,17 @@ class BridgeLink:
         while self.pending:
             now = loop.time()
             if self.state == "up":
-                waiting = [sent for sent in self._sent.values() if sent is not None]
-                if not waiting and not self._held:
+                if not self._unreceived:
                     return
-                if waiting and now - min(waiting) >= RESEND_S:
+                oldest = next(iter(self._unreceived.values()))
+                if now - oldest >= RESEND_S:
                     log.debug("%s: not received within %g s; probing component '%s' again", self.topic,
                               RESEND_S, self.component)
                     self.state = "unmatched"
                     self._deadline = now + BRIDGE_MATCH_TIMEOUT_S
                     interval = _PROBE_FIRST_S
                     continue
-                timeout = RESEND_S - (now - min(waiting)) if waiting else RESEND_S
+                timeout = RESEND_S - (now - oldest)
             elif self.state == "unmatched":
                 if now >= self._deadline:
                     self._discard_pending(f"component '{self.component}' did not take them within "
@@ -262,10 +270,10 @@ class BridgeLink:
                 timeout, interval = interval, min(interval * 2, _PROBE_MAX_S)
             else:
                 return
-            self._acked.clear()
+            self._matched.clear()
             with contextlib.suppress(TimeoutError):
                 async with asyncio.timeout(timeout):
-                    await self._acked.wait()
+                    await self._matched.wait()
 
 
 class BridgeInbox:
@@ -278,6 +286,9 @@ class BridgeInbox:
         self._node = node
         self._feed = feed
         self._ack = node.publisher(ack_topic(topic.name), UInt64, BRIDGE_QOS)
+        #: whether a probe came: triggers before it are not taken (the Monitor sends them again,
+        #: in order, once the probe is answered), so they run in the order they fired
+        self._probed = False
         #: received, not done yet
         self._pending: set[int] = set()
         #: the most recent ones done (a resent number is acknowledged again, not run again)
@@ -287,7 +298,12 @@ class BridgeInbox:
 
     def _on_trigger(self, msg: UInt64) -> None:
         number = int(msg.data)
-        if number == PROBE or number in self._pending:
+        if number == PROBE:
+            self._probed = True
+            self._acknowledge(number)
+        elif not self._probed:
+            log.debug("%s: trigger %d before the first probe: not taken", self.topic.name, number)
+        elif number in self._pending:
             self._acknowledge(number)
         elif number in self._done:
             self._acknowledge(number | ACK_DONE)

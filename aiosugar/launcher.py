@@ -160,7 +160,8 @@ class Launcher:
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
-                                             preload=tuple(sorted(modules)))
+                                             preload=tuple(sorted(modules)),
+                                             on_change=self._process_changed)
         self._processes.prepare()  # the fork server imports while the launcher starts its bridge
         bridge = Bridge()
         try:

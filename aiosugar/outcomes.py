@@ -72,9 +72,11 @@ class EventStats:
     evaluations: int = 0
     triggers: int = 0
     runs: int = 0
-    #: triggers discarded because the event was busy (``busy="drop"``)
+    #: triggers discarded because the event was busy (``busy="drop"``); in the Monitor, also
+    #: forwarded triggers its component never took (see ``aiosugar.delivery``)
     dropped: int = 0
-    #: pending triggers replaced by a newer one (``busy="latest"``, or ``"restart"`` before a run)
+    #: pending triggers replaced by a newer one (``busy="latest"``, or ``"restart"`` before a run;
+    #: in the Monitor, also while the component's process is down)
     coalesced: int = 0
     #: runs cut short by a newer trigger (``busy="restart"``)
     restarted: int = 0

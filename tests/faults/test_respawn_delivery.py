@@ -1,6 +1,6 @@
 """Triggers the Monitor forwards to a component process survive its respawn.
 
-A callable event polled by the Monitor (10 triggers a second, 15 in all) runs a component action
+A callable event polled by the Monitor (5 triggers a second, 15 in all) runs a component action
 in a component process (flow 5 of the seed). The process is SIGKILLed while triggers keep firing
 (mid-run, with triggers queued in it), respawned, and every trigger is accounted for: with
 ``busy="queue"`` each runs exactly once, in order, after the component is back (the one whose run
@@ -10,7 +10,8 @@ has its triggers counted as dropped. The action writes ``start N`` / ``end N`` l
 trigger's sequence number, read from the bridge message) to a file, which outlives the process.
 
 Routed topic events need none of this: the component evaluates them itself, so a trigger exists
-only in its own process (one that fires while it is dead never fires; see the test at the end).
+only in its own process; a message published while it is dead fires nothing, and the event
+fires again once it is back (``test_faults.py::test_sigkill_mid_run_respawns_and_routed_events_fire_again``).
 """
 
 import asyncio
@@ -29,7 +30,7 @@ from aiosugar.routing import bridge_topic
 from ..waiting import until
 
 TRIGGERS = 15
-RATE_HZ = 10.0
+RATE_HZ = 5.0
 NAME = "ledger"
 
 
@@ -123,11 +124,15 @@ async def back(launcher: Launcher, old: object) -> None:
 async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn(
         spawn_mode: str, tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
-    launcher, event, firing, _ = system("queue", path, hold=0.2)
+    launcher, event, firing, _ = system("queue", path, hold=0.5)
+
+    def mid_run_with_a_queue() -> bool:  # a run in progress and two more triggers behind it
+        starts, ends = lines(path, "start"), lines(path, "end")
+        return len(starts) > len(ends) and firing.fired - len(ends) >= 4
+
     async with launcher:
         firing.armed = True
-        # killed mid-run (a start without its end), with triggers queued in the process
-        old, killed = await kill_when(launcher, lambda: len(lines(path, "start")) >= 4, "4 runs started")
+        old, killed = await kill_when(launcher, mid_run_with_a_queue, "a run under way, triggers queued")
         assert firing.fired < TRIGGERS, "the kill came after the last trigger"
         interrupted = set(lines(path, "start")) - set(lines(path, "end"))
         await back(launcher, old)
@@ -151,12 +156,13 @@ async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path
     launcher, event, firing, ledger = system("drop", path, hold=0.0)
     async with launcher:
         firing.armed = True
-        old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3, "3 runs")
+        link = launcher.monitor.links[NAME][0]  # killed between runs (a run it could not report runs again)
+        old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3 and link.pending == 0,
+                                      "3 runs acknowledged")
         fired_before = firing.fired
         await back(launcher, old)
         await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
         stats = launcher.monitor.engine.stats(event)
-        link = launcher.monitor.links[NAME][0]
         await until(lambda: link.pending == 0, 10, "nothing pending on the bridge")
         here = await launcher.execute(Action(ledger.counts))
         seconds = time.monotonic() - killed
@@ -174,10 +180,11 @@ async def test_latest_only_the_newest_trigger_fired_while_down_runs(tmp_path: Pa
     launcher, event, firing, ledger = system("latest", path, hold=0.0)
     async with launcher:
         firing.armed = True
-        old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3, "3 runs")
+        link = launcher.monitor.links[NAME][0]  # killed between runs (a run it could not report runs again)
+        old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3 and link.pending == 0,
+                                      "3 runs acknowledged")
         await back(launcher, old)
         await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
-        link = launcher.monitor.links[NAME][0]
         await until(lambda: link.pending == 0, 10, "nothing pending on the bridge")
         stats = launcher.monitor.engine.stats(event)
         here = await launcher.execute(Action(ledger.counts))
@@ -193,7 +200,7 @@ async def test_latest_only_the_newest_trigger_fired_while_down_runs(tmp_path: Pa
 @pytest.mark.slow
 async def test_a_component_given_up_on_has_its_triggers_counted_dropped(tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
-    launcher, event, firing, _ = system("queue", path, hold=0.2, max_retries=0)
+    launcher, event, firing, _ = system("queue", path, hold=0.5, max_retries=0)
     async with launcher:
         firing.armed = True
         _, killed = await kill_when(launcher, lambda: len(lines(path, "start")) >= 3, "3 runs started")
