@@ -7,9 +7,9 @@ A callable event with a component action is evaluated by the Monitor and run by 
   component acknowledges that it is done with it. A publish is not a delivery: the subscription
   of a process that died stays matched until its discovery lease ends, and the topic is volatile.
 - ``BridgeInbox`` (the component, while active): answers each number on ``<bridge topic>/ack``
-  twice, ``received`` when it arrives (a number it already has is not fed again: each runs
-  once per inbox) and ``done`` (``seq | ACK_DONE``) when its run ended or its event's busy policy
-  dropped or coalesced it in the component.
+  twice: ``received`` (sent after the run it starts has started; a number it already has is not
+  fed again: each runs once per inbox) and ``done`` (``seq | ACK_DONE``) when its run ended or its
+  event's busy policy dropped or coalesced it there.
 
 The Monitor sends only while it knows the component's reader matched: a probe (sequence number 0)
 repeated with backoff until it is answered, then every trigger not done yet, in order. It probes
@@ -291,6 +291,8 @@ class BridgeInbox:
         self._probed = False
         #: received, not done yet
         self._pending: set[int] = set()
+        #: received, to acknowledge at the end of this loop iteration (after the runs they start)
+        self._receipts: list[int] = []
         #: the most recent ones done (a resent number is acknowledged again, not run again)
         self._done: OrderedDict[int, None] = OrderedDict()
         self._subscription: Subscription = node.subscribe(topic.name, UInt64, BRIDGE_QOS,
@@ -303,14 +305,20 @@ class BridgeInbox:
             self._acknowledge(number)
         elif not self._probed:
             log.debug("%s: trigger %d before the first probe: not taken", self.topic.name, number)
-        elif number in self._pending:
-            self._acknowledge(number)
         elif number in self._done:
             self._acknowledge(number | ACK_DONE)
         else:
-            self._pending.add(number)
+            if not self._receipts:
+                asyncio.get_running_loop().call_soon(self._acknowledge_receipts)
+            self._receipts.append(number)
+            if number not in self._pending:
+                self._pending.add(number)
+                self._feed(self.topic, msg)
+
+    def _acknowledge_receipts(self) -> None:
+        receipts, self._receipts = self._receipts, []
+        for number in receipts:
             self._acknowledge(number)
-            self._feed(self.topic, msg)
 
     def finished(self, trigger: Trigger) -> None:
         """The trigger's run ended, or the event's busy policy dropped or coalesced it."""
@@ -333,6 +341,7 @@ class BridgeInbox:
         """After the engine stopped: what was received and not run was discarded with it (logged)
         and is acknowledged as done, so the Monitor does not send it again."""
         self._subscription.close()
+        self._acknowledge_receipts()
         if self._pending:
             log.warning("%s: %d forwarded trigger(s) discarded by the deactivation", self.topic,
                         len(self._pending))
