@@ -155,7 +155,7 @@ class BridgeLink:
 
     def _drop(self, count: int, why: str) -> None:
         self.stats.dropped += count
-        _limited.log(logging.WARNING, f"bridge-drop:{self.topic}",
+        _limited.log(logging.WARNING, f"bridge-drop:{self.topic}:{why}",  # rate-limited per reason
                      "event '%s': %d trigger(s) for component '%s' dropped: %s (%d dropped so far)",
                      self._event, count, self.component, why, self.stats.dropped)
 

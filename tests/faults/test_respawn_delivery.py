@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import UInt64
 
+import aiosugar.delivery as delivery
 from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, component_action
 from aiosugar.routing import bridge_topic
 
@@ -227,3 +228,51 @@ async def test_in_process_parity_every_trigger_accounted_for(busy: str, tmp_path
         stats = launcher.monitor.engine.stats(event)
     assert lines(path, "end") == list(range(1, TRIGGERS + 1))
     assert (stats.triggers, stats.dropped, stats.coalesced) == (TRIGGERS, 0, 0)
+
+
+@pytest.mark.parametrize("multiprocessing", [False, True], ids=["in-process", "multiprocess"])
+async def test_triggers_forwarded_while_it_is_inactive_run_once_when_it_is_active_again(
+        multiprocessing: bool, tmp_path: Path) -> None:
+    """Alive but not active (stopped): the Monitor sees nothing received, probes until it is
+    active again, then sends every trigger in order; none is lost, none runs twice."""
+    path = tmp_path / "ledger.txt"
+    launcher, event, firing, ledger = system("queue", path, hold=0.0, multiprocessing=multiprocessing)
+    async with launcher:
+        link = launcher.monitor.links[NAME][0]
+        firing.armed = True
+        await until(lambda: len(lines(path, "end")) >= 2 and link.pending == 0, 30, "2 runs acknowledged")
+        assert await launcher.execute(Action(ledger.stop)) is True
+        stopped_at = len(lines(path, "end"))
+        await until(lambda: firing.fired >= stopped_at + 3, 30, "3 triggers while inactive")
+        assert len(lines(path, "end")) == stopped_at
+        assert await launcher.execute(Action(ledger.start)) is True
+        await until(lambda: len(lines(path, "end")) >= TRIGGERS and link.pending == 0, 30,
+                    f"{TRIGGERS} runs acknowledged")
+        stats = launcher.monitor.engine.stats(event)
+    assert lines(path, "end") == list(range(1, TRIGGERS + 1))
+    assert (stats.dropped, stats.coalesced) == (0, 0)
+
+
+async def test_a_trigger_nobody_takes_is_counted_dropped_after_the_wait_and_the_backlog_is_bounded(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    """A component that never becomes active: beyond the backlog a trigger is dropped at once;
+    the ones held are dropped when the wait for the component ends. Each is counted and logged."""
+    monkeypatch.setattr(delivery, "BRIDGE_MATCH_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(delivery, "BRIDGE_BACKLOG", 4)
+    path = tmp_path / "ledger.txt"
+    firing = Firing()
+    event = Event(firing, check_rate=50.0, busy="queue", name="unheard")
+    ledger = Ledger()
+    launcher = Launcher()
+    launcher.add_pkg([ledger], activate_all_components_on_start=False,
+                     events_actions={event: Action(ledger.note, args=(str(path), 0, 0.0))})
+    async with launcher:
+        link = launcher.monitor.links[NAME][0]
+        stats = launcher.monitor.engine.stats(event)
+        firing.armed = True
+        await until(lambda: stats.runs >= TRIGGERS, 10, "every trigger forwarded")
+        assert stats.dropped == TRIGGERS - 4 and link.pending == 4  # beyond the backlog: at once
+        await until(lambda: link.pending == 0, 10, "the wait for the component over")
+    assert stats.dropped == TRIGGERS and not path.exists()
+    assert "did not take them within 1.0 s" in caplog.text
+    assert "4 triggers are already waiting" in caplog.text
