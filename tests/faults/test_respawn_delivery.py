@@ -132,14 +132,16 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
         return len(starts) > len(ends) and firing.fired - len(ends) >= 4
 
     async with launcher:
+        link = launcher.monitor.links[NAME][0]
         firing.armed = True
         old, killed = await kill_when(launcher, mid_run_with_a_queue, "a run under way, triggers queued")
         assert firing.fired < TRIGGERS, "the kill came after the last trigger"
         interrupted = set(lines(path, "start")) - set(lines(path, "end"))
+        received = link._sent - set(link._unreceived)  # in the process when it died: run or queued
+        assert len(received - interrupted) >= 1, (received, interrupted)  # received, not started
         await back(launcher, old)
         await until(lambda: len(lines(path, "end")) >= TRIGGERS, 30, f"{TRIGGERS} runs ended")
         delivered = time.monotonic() - killed
-        link = launcher.monitor.links[NAME][0]
         await until(lambda: link.pending == 0, 10, "every trigger acknowledged")  # nothing resent after
         stats = launcher.monitor.engine.stats(event)
     ends, starts = lines(path, "end"), lines(path, "start")
@@ -147,8 +149,8 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
     assert interrupted and all(starts.count(n) == 2 for n in interrupted), (interrupted, starts)
     assert sorted(set(starts)) == ends and len(starts) == TRIGGERS + len(interrupted)
     assert (stats.triggers, stats.dropped, stats.coalesced) == (TRIGGERS, 0, 0)
-    record(f"yes: {len(ends)} of {TRIGGERS} delivered once, 0 lost ({len(interrupted)} interrupted run "
-           "run again)", delivered)
+    record(f"yes: {len(ends)} of {TRIGGERS} ran once, in order, 0 lost ({len(received - interrupted)} "
+           f"queued in the dead process, {len(interrupted)} cut short and run again)", delivered)
 
 
 @pytest.mark.slow
