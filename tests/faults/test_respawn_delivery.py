@@ -116,6 +116,13 @@ async def kill_when(launcher: Launcher, check: Callable[[], bool], what: str) ->
     return old, time.monotonic()
 
 
+async def first_run_after(path: Path, killed: float) -> float:
+    """Seconds from the kill until the new process starts a forwarded trigger's run."""
+    before = len(lines(path, "start"))
+    await until(lambda: len(lines(path, "start")) > before, 30, "a run in the new process")
+    return time.monotonic() - killed
+
+
 async def back(launcher: Launcher, old: object) -> None:
     await until(lambda: launcher._processes[NAME] is not old
                 and launcher._processes[NAME].lifecycle_state == "active", 20, "ACTIVE again")
@@ -139,9 +146,9 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
         interrupted = set(lines(path, "start")) - set(lines(path, "end"))
         received = link._sent - set(link._unreceived)  # in the process when it died: run or queued
         assert len(received - interrupted) >= 1, (received, interrupted)  # received, not started
+        recovery = await first_run_after(path, killed)
         await back(launcher, old)
         await until(lambda: len(lines(path, "end")) >= TRIGGERS, 30, f"{TRIGGERS} runs ended")
-        delivered = time.monotonic() - killed
         await until(lambda: link.pending == 0, 10, "every trigger acknowledged")  # nothing resent after
         stats = launcher.monitor.engine.stats(event)
     ends, starts = lines(path, "end"), lines(path, "start")
@@ -149,8 +156,7 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
     assert interrupted and all(starts.count(n) == 2 for n in interrupted), (interrupted, starts)
     assert sorted(set(starts)) == ends and len(starts) == TRIGGERS + len(interrupted)
     assert (stats.triggers, stats.dropped, stats.coalesced) == (TRIGGERS, 0, 0)
-    record(f"yes: {len(ends)} of {TRIGGERS} ran once, in order, 0 lost ({len(received - interrupted)} "
-           f"queued in the dead process, {len(interrupted)} cut short and run again)", delivered)
+    record(f"yes: {TRIGGERS} of {TRIGGERS} ran once, in order; 0 lost", recovery)
 
 
 @pytest.mark.slow
@@ -163,18 +169,17 @@ async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path
         old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3 and link.pending == 0,
                                       "3 runs acknowledged")
         fired_before = firing.fired
-        await back(launcher, old)
-        await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
         stats = launcher.monitor.engine.stats(event)
-        await until(lambda: link.pending == 0, 10, "nothing pending on the bridge")
+        recovery = await first_run_after(path, killed)
+        await back(launcher, old)
+        await until(lambda: stats.runs >= TRIGGERS and link.pending == 0, 30, "every trigger forwarded, done")
         here = await launcher.execute(Action(ledger.counts))
-        seconds = time.monotonic() - killed
     ends = lines(path, "end")
     assert fired_before < TRIGGERS
     assert len(ends) == len(set(ends)), ends  # none twice
     assert stats.dropped > 0  # fired while it was down
     assert len(ends) + stats.dropped + here["dropped"] == TRIGGERS, (ends, stats, here)
-    record(f"yes: {len(ends)} run, {stats.dropped + here['dropped']} counted dropped, 0 lost", seconds)
+    record("yes: each ran once or was counted dropped; 0 lost", recovery)
 
 
 @pytest.mark.slow
@@ -186,18 +191,17 @@ async def test_latest_only_the_newest_trigger_fired_while_down_runs(tmp_path: Pa
         link = launcher.monitor.links[NAME][0]  # killed between runs (a run it could not report runs again)
         old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3 and link.pending == 0,
                                       "3 runs acknowledged")
-        await back(launcher, old)
-        await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
-        await until(lambda: link.pending == 0, 10, "nothing pending on the bridge")
         stats = launcher.monitor.engine.stats(event)
+        recovery = await first_run_after(path, killed)
+        await back(launcher, old)
+        await until(lambda: stats.runs >= TRIGGERS and link.pending == 0, 30, "every trigger forwarded, done")
         here = await launcher.execute(Action(ledger.counts))
-        seconds = time.monotonic() - killed
     ends = lines(path, "end")
     assert ends == sorted(set(ends)), ends  # in order, none twice
     assert stats.coalesced > 0 and stats.dropped == 0
     assert ends[-1] == TRIGGERS  # the newest always runs
     assert len(ends) + stats.coalesced + here["coalesced"] + here["dropped"] == TRIGGERS, (ends, stats, here)
-    record(f"yes: {len(ends)} run, {stats.coalesced + here['coalesced']} counted coalesced, 0 lost", seconds)
+    record("yes: the newest ran, the others ran once or were counted coalesced; 0 lost", recovery)
 
 
 @pytest.mark.slow
@@ -207,13 +211,14 @@ async def test_a_component_given_up_on_has_its_triggers_counted_dropped(tmp_path
     async with launcher:
         firing.armed = True
         _, killed = await kill_when(launcher, lambda: len(lines(path, "start")) >= 3, "3 runs started")
-        await until(lambda: firing.fired >= TRIGGERS, 30, "every trigger fired")
         stats = launcher.monitor.engine.stats(event)
-        seconds = time.monotonic() - killed
+        counted = killed + await until(lambda: stats.dropped > 0, 10, "its pending triggers counted")
+        seconds = counted - killed
+        await until(lambda: stats.runs >= TRIGGERS, 30, "every trigger forwarded")
     ends = lines(path, "end")
     assert stats.dropped > 0
     assert len(ends) + stats.dropped == TRIGGERS, (ends, stats)
-    record(f"gave up, as specified: {len(ends)} run, {stats.dropped} counted dropped, 0 lost", seconds)
+    record("gave up, as specified: each ran once or was counted dropped; 0 lost", seconds)
 
 
 @pytest.mark.parametrize("busy", ["queue", "drop", "latest"])
