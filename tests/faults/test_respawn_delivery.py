@@ -1,6 +1,6 @@
 """Triggers the Monitor forwards to a component process survive its respawn.
 
-A callable event polled by the Monitor (5 triggers a second, 15 in all) runs a component action
+A callable event polled by the Monitor (5 triggers a second, 15 in all, the last 3 once it is back) runs a component action
 in a component process (flow 5 of the seed). The process is SIGKILLed while triggers keep firing
 (mid-run, with triggers queued in it), respawned, and every trigger is accounted for: with
 ``busy="queue"`` each runs exactly once, in order, after the component is back (the one whose run
@@ -69,14 +69,15 @@ def _append(path: str, line: str) -> None:
 
 
 class Firing:
-    """A callable that is True ``TRIGGERS`` times once armed (one trigger per poll)."""
+    """A callable that is True ``limit`` times once armed (one trigger per poll)."""
 
-    def __init__(self) -> None:
+    def __init__(self, limit: int = TRIGGERS) -> None:
         self.armed = False
         self.fired = 0
+        self.limit = limit
 
     def __call__(self) -> bool:
-        if not self.armed or self.fired >= TRIGGERS:
+        if not self.armed or self.fired >= self.limit:
             return False
         self.fired += 1
         return True
@@ -108,6 +109,10 @@ def system(busy: str, path: Path, hold: float, multiprocessing: bool = True,
     return launcher, event, firing, ledger
 
 
+#: triggers kept for after the respawn (so some fire after it whatever the respawn takes)
+AFTER = 3
+
+
 async def kill_when(launcher: Launcher, check: Callable[[], bool], what: str) -> tuple[object, float]:
     await until(check, 30, what)
     old = launcher._processes[NAME]
@@ -116,9 +121,15 @@ async def kill_when(launcher: Launcher, check: Callable[[], bool], what: str) ->
     return old, time.monotonic()
 
 
-async def first_run_after(path: Path, killed: float) -> float:
-    """Seconds from the kill until the new process starts a forwarded trigger's run."""
-    before = len(lines(path, "start"))
+async def back_and_fire_the_rest(launcher: Launcher, old: object, firing: Firing) -> None:
+    """Once it is ACTIVE again, the last ``AFTER`` triggers may fire."""
+    await back(launcher, old)
+    firing.limit = TRIGGERS
+
+
+async def first_run_after(path: Path, killed: float, before: int) -> float:
+    """Seconds from the kill until the new process starts a forwarded trigger's run (``before``:
+    the runs started when it was killed)."""
     await until(lambda: len(lines(path, "start")) > before, 30, "a run in the new process")
     return time.monotonic() - killed
 
@@ -133,6 +144,7 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
         spawn_mode: str, tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
     launcher, event, firing, _ = system("queue", path, hold=0.5)
+    firing.limit = TRIGGERS - AFTER
 
     def mid_run_with_a_queue() -> bool:  # a run in progress and two more triggers behind it
         starts, ends = lines(path, "start"), lines(path, "end")
@@ -143,11 +155,12 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
         firing.armed = True
         old, killed = await kill_when(launcher, mid_run_with_a_queue, "a run under way, triggers queued")
         assert firing.fired < TRIGGERS, "the kill came after the last trigger"
+        started = len(lines(path, "start"))
         interrupted = set(lines(path, "start")) - set(lines(path, "end"))
         received = link._sent - set(link._unreceived)  # in the process when it died: run or queued
         assert len(received - interrupted) >= 1, (received, interrupted)  # received, not started
-        recovery = await first_run_after(path, killed)
-        await back(launcher, old)
+        await back_and_fire_the_rest(launcher, old, firing)
+        recovery = await first_run_after(path, killed, started)
         await until(lambda: len(lines(path, "end")) >= TRIGGERS, 30, f"{TRIGGERS} runs ended")
         await until(lambda: link.pending == 0, 10, "every trigger acknowledged")  # nothing resent after
         stats = launcher.monitor.engine.stats(event)
@@ -163,15 +176,17 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
 async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
     launcher, event, firing, ledger = system("drop", path, hold=0.0)
+    firing.limit = TRIGGERS - AFTER
     async with launcher:
         firing.armed = True
         link = launcher.monitor.links[NAME][0]  # killed between runs (a run it could not report runs again)
         old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3 and link.pending == 0,
                                       "3 runs acknowledged")
+        started = len(lines(path, "start"))
         fired_before = firing.fired
         stats = launcher.monitor.engine.stats(event)
-        recovery = await first_run_after(path, killed)
-        await back(launcher, old)
+        await back_and_fire_the_rest(launcher, old, firing)
+        recovery = await first_run_after(path, killed, started)
         await until(lambda: stats.runs >= TRIGGERS and link.pending == 0, 30, "every trigger forwarded, done")
         here = await launcher.execute(Action(ledger.counts))
     ends = lines(path, "end")
@@ -186,14 +201,16 @@ async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path
 async def test_latest_only_the_newest_trigger_fired_while_down_runs(tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
     launcher, event, firing, ledger = system("latest", path, hold=0.0)
+    firing.limit = TRIGGERS - AFTER
     async with launcher:
         firing.armed = True
         link = launcher.monitor.links[NAME][0]  # killed between runs (a run it could not report runs again)
         old, killed = await kill_when(launcher, lambda: len(lines(path, "end")) >= 3 and link.pending == 0,
                                       "3 runs acknowledged")
+        started = len(lines(path, "start"))
         stats = launcher.monitor.engine.stats(event)
-        recovery = await first_run_after(path, killed)
-        await back(launcher, old)
+        await back_and_fire_the_rest(launcher, old, firing)
+        recovery = await first_run_after(path, killed, started)
         await until(lambda: stats.runs >= TRIGGERS and link.pending == 0, 30, "every trigger forwarded, done")
         here = await launcher.execute(Action(ledger.counts))
     ends = lines(path, "end")
