@@ -19,8 +19,9 @@ trigger before the first probe it answers (a new reader can match while the Moni
 to the old one): one reliable writer delivers in order, so the component gets them in the order
 they fired.
 
-Across a respawn (the launcher reports the process ``down`` when it dies and ``back`` when it is
-respawned, ACTIVE again if it was):
+Across a respawn (the launcher reports the process ``down`` when it dies and ``back`` once its new
+process is attached; what fires from then on waits, as for any live component, until it is
+active and answers a probe):
 
 - every trigger forwarded before the death and not ``done`` is sent again, in order, to the new
   process: one queued there but not started, and one whose run the death cut short (its actions
@@ -169,7 +170,8 @@ class BridgeLink:
         self._stop_pump()
 
     def back(self) -> None:
-        """The component's process was respawned: send it every trigger not done, in order."""
+        """The component has a process again: once it answers a probe (active), send it every
+        trigger not done, in order."""
         if self.state in ("gone", "closed"):
             return
         self.state = "unmatched"

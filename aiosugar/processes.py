@@ -52,8 +52,9 @@ class ComponentProcesses:
         back (the launcher's own bringup awaits it beside its activation phase). ``preload``: the
         modules of the component classes, which the fork server imports once for every child.
         ``on_change(name, what)`` is told, on the loop, when a process died unexpectedly and is
-        to be respawned (``down``), is back after a respawn (``back``: ACTIVE again if it was),
-        or will not come back (``gone``: no respawn policy, exit code 0, or given up on)."""
+        to be respawned (``down``), when its new process is attached (``back``; configured and
+        activated next, if it was active), or when it will not come back (``gone``: no respawn
+        policy, exit code 0, or given up on)."""
         forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
         self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
         self._processes = {name: self._process(name, spec) for name, spec in specs.items()}
@@ -161,9 +162,11 @@ class ComponentProcesses:
         new = self._process(name, old.spec)
         self._processes[name] = new
         self._track(self._reap(old))  # beside the new one: its shared-memory sweep takes a while
+        self._tell(name, "down")  # an earlier attempt's process (it failed to start) is going too
         try:
             async with asyncio.timeout(self._start_timeout):
                 await self.spawn(name)
+                self._tell(name, "back")  # a process again: what it is sent waits until it is active
                 waits = [new.start()] if old.last_state == "active" else []
                 if self._ready is not None:
                     waits.append(self._ready(name))
@@ -176,7 +179,6 @@ class ComponentProcesses:
             log.debug("component '%s' died while being respawned", name)
             return
         log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
-        self._tell(name, "back")
 
     async def _reap(self, old: ComponentProcess) -> None:
         await old.close(0.0)  # it has exited: its last output, and its shared memory if it was killed

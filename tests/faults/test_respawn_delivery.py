@@ -1,8 +1,9 @@
 """Triggers the Monitor forwards to a component process survive its respawn.
 
-A callable event polled by the Monitor (5 triggers a second, 15 in all, the last 3 once it is back) runs a component action
-in a component process (flow 5 of the seed). The process is SIGKILLed while triggers keep firing
-(mid-run, with triggers queued in it), respawned, and every trigger is accounted for: with
+A callable event polled by the Monitor (5 triggers a second, 15 in all, the last 3 once it is
+back) runs a component action in a component process (flow 5 of the seed). The process is
+SIGKILLed while triggers keep firing (mid-run, with triggers queued in it), respawned, and every
+trigger is accounted for: with
 ``busy="queue"`` each runs exactly once, in order, after the component is back (the one whose run
 the kill cut short runs again from its start); with ``drop`` and ``latest`` those the policy
 discards while it is down are counted in the Monitor's stats of the event; a component given up on
@@ -135,8 +136,10 @@ async def first_run_after(path: Path, killed: float, before: int) -> float:
 
 
 async def back(launcher: Launcher, old: object) -> None:
+    """Until the new process is ACTIVE and the Monitor knows it has a process again."""
     await until(lambda: launcher._processes[NAME] is not old
-                and launcher._processes[NAME].lifecycle_state == "active", 20, "ACTIVE again")
+                and launcher._processes[NAME].lifecycle_state == "active"
+                and all(link.state != "down" for link in launcher.monitor.links[NAME]), 20, "ACTIVE again")
 
 
 @pytest.mark.slow
