@@ -96,8 +96,10 @@ def spawn_mode(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) 
     yield request.param
 
 
-def system(busy: str, path: Path, hold: float, multiprocessing: bool = True,
-           max_retries: int = 3) -> tuple[Launcher, Event, Firing, Ledger]:
+def system(busy: str, path: Path, hold: float, multiprocessing: bool = True, max_retries: int = 3,
+           backoff: float = 0.1) -> tuple[Launcher, Event, Firing, Ledger]:
+    """``backoff``: how long the process stays dead before its respawn (at least 3 triggers fire
+    while it is down with 0.6 s)."""
     firing = Firing()
     event = Event(firing, check_rate=RATE_HZ, busy=busy, name=f"tick_{busy}")
     ledger = Ledger()
@@ -106,7 +108,7 @@ def system(busy: str, path: Path, hold: float, multiprocessing: bool = True,
     launcher.add_pkg([ledger], multiprocessing=multiprocessing,
                      events_actions={event: Action(ledger.note, args=(str(path), number, hold))})
     if multiprocessing:
-        launcher.on_process_fail(max_retries=max_retries, backoff=0.1)
+        launcher.on_process_fail(max_retries=max_retries, backoff=backoff)
     return launcher, event, firing, ledger
 
 
@@ -178,7 +180,7 @@ async def test_queue_every_forwarded_trigger_runs_once_in_order_across_a_respawn
 @pytest.mark.slow
 async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
-    launcher, event, firing, ledger = system("drop", path, hold=0.0)
+    launcher, event, firing, ledger = system("drop", path, hold=0.0, backoff=0.6)
     firing.limit = TRIGGERS - AFTER
     async with launcher:
         firing.armed = True
@@ -203,7 +205,7 @@ async def test_drop_triggers_fired_while_it_is_down_are_counted_dropped(tmp_path
 @pytest.mark.slow
 async def test_latest_only_the_newest_trigger_fired_while_down_runs(tmp_path: Path, record) -> None:
     path = tmp_path / "ledger.txt"
-    launcher, event, firing, ledger = system("latest", path, hold=0.0)
+    launcher, event, firing, ledger = system("latest", path, hold=0.0, backoff=0.6)
     firing.limit = TRIGGERS - AFTER
     async with launcher:
         firing.armed = True
