@@ -71,7 +71,7 @@ BRIDGE_BACKLOG = 10_000
 RESEND_S = 0.5
 #: the probe's first and longest interval (seconds): doubling from the first to the longest
 _PROBE_FIRST_S = 0.02
-_PROBE_MAX_S = 0.5
+_PROBE_MAX_S = 0.1
 #: sequence number of the probe; triggers count from 1
 PROBE = 0
 #: set in an acknowledgement of a trigger the component is done with (else: received)
