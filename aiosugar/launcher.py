@@ -177,7 +177,8 @@ class Launcher:
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
-                                             preload=tuple(sorted(modules)), respec=self._respec)
+                                             preload=tuple(sorted(modules)), respec=self._respec,
+                                             on_change=self._process_changed)
         self._processes.prepare()  # the fork server imports while the launcher starts its bridge
         zombies = asyncio.ensure_future(_shm.sweep_zombies())  # what killed participants left
         bridge = Bridge(executor=self.executor)
@@ -297,6 +298,13 @@ class Launcher:
                 f"nodes named {', '.join(live)} already run in ROS domain {domain}: another system with "
                 f"the same names would answer for this one's; give this launcher a namespace of its own "
                 f"(Launcher(namespace='...')) or run it in another ROS domain", live)
+
+    def _process_changed(self, name: str, what: str) -> None:
+        """A component process died (``down``), is back after a respawn, or is ``gone``: the
+        Monitor's bridges to it hold, resend or drop their triggers (see ``aiosugar.delivery``)."""
+        monitor = self._monitor
+        if monitor is not None:
+            getattr(monitor, f"component_{what}")(name)
 
     def _component_routes(self, plan: RoutingPlan) -> dict[str, list[tuple[Event, list[Action]]]]:
         """Per component, the events it watches: its topic events and its side of each bridge."""

@@ -48,12 +48,17 @@ class ComponentProcesses:
                  liveness_timeout: float | None = None, start_timeout: float = 60.0,
                  ready: Callable[[str], Awaitable[None]] | None = None,
                  preload: tuple[str, ...] = (),
-                 respec: Callable[[str, str], bytes] | None = None) -> None:
+                 respec: Callable[[str, str], bytes] | None = None,
+                 on_change: Callable[[str, str], None] | None = None) -> None:
         """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
         back (the launcher's own bringup awaits it beside its activation phase). ``preload``: the
         modules of the component classes, which the fork server imports once for every child.
         ``respec(name, config)``: ``name``'s spec carrying configuration state ``config`` (what
-        its process last reported), for its respawn; without it a respawn gets the first spec."""
+        its process last reported), for its respawn; without it a respawn gets the first spec.
+        ``on_change(name, what)`` is told, on the loop, when a process died unexpectedly and is
+        to be respawned (``down``), when its new process is attached (``back``; configured and
+        activated next, if it was active), or when it will not come back (``gone``: no respawn
+        policy, exit code 0, or given up on)."""
         forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
         self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
         self._start_timeout = start_timeout
@@ -66,6 +71,7 @@ class ComponentProcesses:
         self._starting: set[str] = set()
         #: per name with a respawn under way: settled when it is back or given up on
         self._comebacks: dict[str, asyncio.Future[None]] = {}
+        self._on_change = on_change
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
@@ -201,14 +207,21 @@ class ComponentProcesses:
         if process.returncode != 0:
             self._track(self._note_ports())
         if self._respawner is None:
+            self._tell(process.name, "gone")
             return
         if process.returncode == 0:
             log.error("component '%s' exited with code 0 without being asked: not respawned", process.name)
+            self._tell(process.name, "gone")
             return
         comeback = self._comebacks.get(process.name)
         if comeback is None or comeback.done():
             self._comebacks[process.name] = asyncio.get_running_loop().create_future()
+        self._tell(process.name, "down")
         self._respawner.failed(process.name, process.how_it_ended)
+
+    def _tell(self, name: str, what: str) -> None:
+        if self._on_change is not None:
+            self._on_change(name, what)
 
     async def _note_ports(self) -> None:
         """A child that died uncleanly held the ports of every participant it talked to; this
@@ -233,9 +246,11 @@ class ComponentProcesses:
         self._processes[name] = new
         self._track(self._reap(old))  # beside the new one: its shared-memory sweep takes a while
         activate = old.last_state == "active" or name in self._starting
+        self._tell(name, "down")  # an earlier attempt's process (it failed to start) is going too
         try:
             async with asyncio.timeout(self._start_timeout):
                 await self.spawn(name)
+                self._tell(name, "back")  # a process again: what it is sent waits until it is active
                 waits = [new.start()] if activate else []
                 if self._ready is not None:
                     waits.append(self._ready(name))
@@ -265,6 +280,7 @@ class ComponentProcesses:
             comeback.set_exception(ProcessExitedError(
                 f"component '{name}' {why}; given up after {self.attempts(name)} respawn(s)"))
             comeback.exception()  # retrieved: nobody may be waiting for it
+        self._tell(name, "gone")
         self._giveup.publish(ComponentStatus(status=ComponentStatus.STATUS_FAILURE_COMPONENT_LEVEL,
                                              msg=f"component '{name}' {why}; not respawned again",
                                              src_components=[name]))
