@@ -20,7 +20,8 @@ from aiosugar.processes import SPAWN_ENV
 from ..processes import descendants
 from .output_components import Echo
 
-HUGE = 2_000_000
+#: under execute_method's request cap (so the method runs and its error echoes it), far over a line
+HUGE = 900_000
 NOISY = Path(__file__).parent.parent / "recipes" / "noisy_child.py"
 LIVENESS_S = 2.0
 
@@ -44,7 +45,7 @@ async def heartbeats(ros, topic: str, count: int, timeout: float) -> float:
 async def test_huge_peer_input_is_logged_cut_and_the_child_keeps_its_heartbeat(
         spawn: str, ros, peer, capfd: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
         record) -> None:
-    """A plain rclpy peer sends a 2 MB method name, then a 2 MB argument the method's error
+    """A plain rclpy peer sends a 900 kB method name, then a 900 kB argument the method's error
     echoes: both are refused, the log lines are bounded, the heartbeat never stops (no liveness
     kill), the next call is served and the shutdown is clean (exit code 0, no signal)."""
     monkeypatch.setenv(SPAWN_ENV, spawn)
@@ -67,7 +68,7 @@ async def test_huge_peer_input_is_logged_cut_and_the_child_keeps_its_heartbeat(
     err = capfd.readouterr().err
     longest = max(map(len, err.splitlines()))
     assert longest < 2 * MAX_LINE, longest
-    assert "raised ValueError('cannot handle xxx" in err and " characters)" in err  # bounded repr
+    assert "raised ValueError: cannot handle xxx" in err and " characters)" in err  # bounded
     record(True, round(served, 2))
 
 

@@ -12,7 +12,7 @@ from rclpy.qos import QoSProfile, qos_profile_services_default
 from rclpy.type_support import check_is_valid_srv_type
 
 from ..abc import GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
-from ..errors import ServiceUnavailableError
+from ..errors import ServerLostError, ServiceUnavailableError
 from ..timers import LoopTimer
 from ..types import resolve_type
 from . import services
@@ -128,10 +128,10 @@ class JazzyNode(RosNode):
             return None
         client = self.rcl.create_client(ListParameters, service)
         try:
-            await services.call(client, ListParameters.Request(depth=1), self._inbox, timeout)
+            await services.call(self.rcl, client, ListParameters.Request(depth=1), self._inbox, timeout)
         except ServiceUnavailableError:
             return None
-        except TimeoutError:
+        except (TimeoutError, ServerLostError):  # listed, but gone or not answering: a leftover
             return False
         finally:
             self.rcl.destroy_client(client)
