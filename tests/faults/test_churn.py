@@ -22,6 +22,7 @@ from aiosugar.ros import (
     CallTimeoutError,
     GoalFailedError,
     GoalRejectedError,
+    ServerLostError,
     ServiceUnavailableError,
 )
 
@@ -40,8 +41,10 @@ CYCLE_S = 0.1
 CALL_TIMEOUT_S = 0.5
 #: the bound the holder puts on a goal's result (a goal whose server died never gets one)
 RESULT_TIMEOUT_S = 1.0
-#: what a call or goal may end with besides its answer
-EXPECTED = (CallTimeoutError, ServiceUnavailableError, GoalFailedError, GoalRejectedError, TimeoutError)
+#: what a call or goal may end with besides its answer (``ServerLostError``: its server left the
+#: graph before answering, ``GoalLostError`` among them)
+EXPECTED = (CallTimeoutError, ServiceUnavailableError, ServerLostError, GoalFailedError, GoalRejectedError,
+            TimeoutError)
 
 
 class Spinner(BaseComponent):
