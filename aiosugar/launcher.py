@@ -32,7 +32,7 @@ from .monitor import Monitor, bridge_event
 from .outcomes import EventRun
 from .processes import PROCESS_GIVEUP, ComponentProcesses
 from .respawn import RespawnPolicy
-from .ros import Bridge
+from .ros import Bridge, ServerLostError
 from .ros.executors import DEFAULT_EXECUTOR, ExecutorKind, check_executor_kind
 from .routing import MONITOR_NODE, Route, RoutingPlan, component_of, lifecycle_target, route
 from .topics import resolve_name
@@ -362,14 +362,14 @@ class Launcher:
         client whose reader the (new) server has not matched yet, so a first call made at once
         could wait forever. An empty name is refused at once, so this is a harmless ping."""
         assert self._monitor is not None
+        # what it pings with and whom, taken now: a shutdown clears them while a respawn waits here
+        node, client, process = self._monitor.node, self._execute_clients[name], self._processes[name]
         while True:
             try:
-                await self._monitor.node.call(self._execute_clients[name], ExecuteMethod.Request(),
-                                              timeout=_PING_TIMEOUT_S)
-                self._processes[name].answering.set()
+                await node.call(client, ExecuteMethod.Request(), timeout=_PING_TIMEOUT_S)
+                process.answering.set()
                 return
-            except TimeoutError:
-                process = self._processes[name]
+            except (TimeoutError, ServerLostError):  # not matched yet, or that server is gone
                 if process.returncode is not None:
                     if self._processes.respawns:  # its respawn waits for the new process to answer
                         log.info("component '%s' %s before it answered; it is respawned", name,

@@ -23,8 +23,9 @@ def leaves_nothing_behind() -> Iterator[None]:
     lock and mutex) that appeared during the scenario. A killed participant never releases the
     ports it had open, so their owners cannot delete them when they close; the launcher and the
     peers sweep those they can see, but a port can be released by its last user after every
-    sweep (seen in about 1 of 16 kill scenarios). Fast DDS reclaims such a port when a
-    participant opens it again; participant segments, which nothing reclaims, must be gone."""
+    sweep (seen in about 1 of 16 kill scenarios), and one still in use when it is swept may be
+    released a moment later. Fast DDS reclaims such a port when a participant opens it again;
+    participant segments, which nothing reclaims, must be gone."""
     before_children = descendants(os.getpid())
     before_shm = set(os.listdir(_shm.SHM_DIR))
     yield
@@ -33,9 +34,9 @@ def leaves_nothing_behind() -> Iterator[None]:
         time.sleep(0.05)  # reaped processes disappear from /proc a moment after their exit
     assert not left, f"processes left behind: {left}"
     new = {os.path.join(_shm.SHM_DIR, name) for name in set(os.listdir(_shm.SHM_DIR)) - before_shm}
-    ports = {path for path in _shm.orphans(new) if "fastrtps_port" in os.path.basename(path)}
-    _shm.remove_orphans(ports)
-    assert _shm.orphans(new) == set(), "shared-memory files left behind"
+    ports = {path for path in new if "fastrtps_port" in os.path.basename(path)}
+    _shm.remove_orphans(ports)  # those still in use are released by their last user later
+    assert _shm.orphans(new - ports) == set(), "shared-memory files left behind"
 
 
 @pytest.fixture

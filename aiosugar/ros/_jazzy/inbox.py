@@ -43,10 +43,13 @@ class Inbox:
         self._waiting.add(future)
 
     def close(self, error: BaseException) -> None:
-        """Fail every tracked future still pending (the bridge is closing: no answer will come)."""
+        """Fail every tracked future still pending (the bridge is closing: no answer will come).
+        A task awaiting one gets ``error``; one nobody awaits (a goal's result its caller never
+        asked for) is marked retrieved, so closing does not log it as lost."""
         for future in list(self._waiting):
             if not future.done():
                 future.set_exception(error)
+                future.exception()
 
     def _drain(self) -> None:
         self._scheduled = False

@@ -107,7 +107,7 @@ def test_a_private_runtime_dir_is_preferred(monkeypatch: pytest.MonkeyPatch, tmp
 
 
 @pytest.mark.parametrize("where", ["own", "shared"])
-def test_a_planted_symlink_is_not_followed(base: Path, few_ids: range, where: str) -> None:
+def test_a_planted_symlink_is_not_followed(base: Path, few_ids: range, where: str, record) -> None:
     own, shared = base / "own", base / "shared"
     private_dir(str(own))
     target = base / "precious"
@@ -120,6 +120,7 @@ def test_a_planted_symlink_is_not_followed(base: Path, few_ids: range, where: st
         claim_domain(lock_dir=str(own), shared_dir=str(shared))  # links are taken ids, skipped
     assert target.read_text() == "fourteen bytes"
     assert all(path.is_symlink() for path in (own if where == "own" else shared).iterdir())
+    record("yes: not followed, target kept", None)
 
 
 def test_a_planted_fifo_is_not_waited_on(base: Path, few_ids: range) -> None:
@@ -178,7 +179,7 @@ def test_a_file_of_another_user_in_the_own_directory_is_skipped(base: Path, few_
 
 
 @needs_root
-def test_another_users_lock_is_skipped_not_raised(base: Path, few_ids: range) -> None:
+def test_another_users_lock_is_skipped_not_raised(base: Path, few_ids: range, record) -> None:
     """Another user's marker this user may not read is a taken id; a readable one they hold is
     taken too; the ids left are claimed as usual, and two users never share an id."""
     shared = base / "shared"
@@ -203,3 +204,4 @@ def test_another_users_lock_is_skipped_not_raised(base: Path, few_ids: range) ->
         assert isinstance(result, dict) and "every ROS domain id" in result["error"]
     finally:
         os.close(held)
+    record("yes: skipped, never shared", None)
