@@ -11,61 +11,61 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from . import actions, ros
-    from ._signals import run
-    from .action import Action, MissingTriggerData
-    from .component import BaseComponent
-    from .conditions import Condition, MsgPath, SilentFor
-    from .config import ComponentConfig
-    from .decorators import component_action, component_fallback
-    from .engine import EventEngine
-    from .errors import (
+    from aiosugar import actions, ros
+    from aiosugar._component.component import BaseComponent
+    from aiosugar._component.config import ComponentConfig
+    from aiosugar._component.decorators import component_action, component_fallback
+    from aiosugar._component.fallbacks import ComponentFallbacks, Fallback
+    from aiosugar._core.signals import run
+    from aiosugar._engine.action import Action, MissingTriggerData
+    from aiosugar._engine.conditions import Condition, MsgPath, SilentFor
+    from aiosugar._engine.engine import EventEngine
+    from aiosugar._engine.events import Event
+    from aiosugar._engine.outcomes import ActionOutcome, EventRun, EventStats, Trigger
+    from aiosugar._engine.topics import Topic
+    from aiosugar._launch.launcher import Launcher
+    from aiosugar._launch.monitor import Monitor
+    from aiosugar.errors import (
         BringupError,
         EngineStoppedError,
         NameConflictError,
         ProcessExitedError,
         RemoteActionError,
     )
-    from .events import Event
-    from .fallbacks import ComponentFallbacks, Fallback
-    from .launcher import Launcher
-    from .monitor import Monitor
-    from .outcomes import ActionOutcome, EventRun, EventStats, Trigger
-    from .ros import Bridge
-    from .topics import Topic
+    from aiosugar.ros import Bridge
 
 #: public name -> the module that defines it (relative to this package)
 _EXPORTS = {
-    "Action": ".action",
-    "ActionOutcome": ".outcomes",
-    "BaseComponent": ".component",
+    "Action": "._engine.action",
+    "ActionOutcome": "._engine.outcomes",
+    "BaseComponent": "._component.component",
     "BringupError": ".errors",
     "Bridge": ".ros",
-    "ComponentConfig": ".config",
-    "ComponentFallbacks": ".fallbacks",
-    "Condition": ".conditions",
+    "ComponentConfig": "._component.config",
+    "ComponentFallbacks": "._component.fallbacks",
+    "Condition": "._engine.conditions",
     "EngineStoppedError": ".errors",
-    "Event": ".events",
-    "EventEngine": ".engine",
-    "EventRun": ".outcomes",
-    "EventStats": ".outcomes",
-    "Fallback": ".fallbacks",
-    "Launcher": ".launcher",
-    "MissingTriggerData": ".action",
-    "Monitor": ".monitor",
-    "MsgPath": ".conditions",
+    "Event": "._engine.events",
+    "EventEngine": "._engine.engine",
+    "EventRun": "._engine.outcomes",
+    "EventStats": "._engine.outcomes",
+    "Fallback": "._component.fallbacks",
+    "Launcher": "._launch.launcher",
+    "MissingTriggerData": "._engine.action",
+    "Monitor": "._launch.monitor",
+    "MsgPath": "._engine.conditions",
     "NameConflictError": ".errors",
     "ProcessExitedError": ".errors",
     "RemoteActionError": ".errors",
-    "SilentFor": ".conditions",
-    "Topic": ".topics",
-    "Trigger": ".outcomes",
-    "component_action": ".decorators",
-    "component_fallback": ".decorators",
-    "run": "._signals",
+    "SilentFor": "._engine.conditions",
+    "Topic": "._engine.topics",
+    "Trigger": "._engine.outcomes",
+    "component_action": "._component.decorators",
+    "component_fallback": "._component.decorators",
+    "run": "._core.signals",
 }
 #: public submodules
-_SUBMODULES = ("actions", "ros")
+_SUBMODULES = ("actions", "errors", "ros", "routing", "testing")
 
 __all__ = [
     "Action",

@@ -28,8 +28,8 @@ from typing import Any
 
 from aiosugar_interfaces.msg import ActionTrace
 
-from aiosugar.events import DEFAULT_CHECK_RATE
-from aiosugar.launcher import PROCESS_GRACE_S
+from aiosugar._engine.events import DEFAULT_CHECK_RATE
+from aiosugar._launch.launcher import PROCESS_GRACE_S
 from benchmarks import launch_recipe, procfs
 from benchmarks.cases import raw_subscriber, run_raw, run_threaded
 from benchmarks.engine_cases import EngineCase, Phase, alternating_latency

@@ -18,8 +18,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from aiosugar import _shm
-from aiosugar.forkserver import TEMPLATE_NAME
+from aiosugar._procs import shm as _shm
+from aiosugar._procs.fork_server import TEMPLATE_NAME
 from benchmarks.rosenv import REPO
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")

@@ -22,7 +22,7 @@ from typing import Any
 if not __package__:  # run as a script: make the ``benchmarks`` package importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from aiosugar.ros.domain import claim_domain
+from aiosugar.testing import claim_domain
 from benchmarks.cases import CASES
 from benchmarks.engine_cases import ENGINE_CASES
 from benchmarks.engine_report import engine_bars, render_engine

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from aiosugar import _shm
-from aiosugar.ros.domain import claim_domain
+from aiosugar._procs import shm as _shm
+from aiosugar.testing import claim_domain
 
 # Set before anything initialises ROS, so every node and child process of this run inherits it.
 _CLAIM = claim_domain()

@@ -13,11 +13,11 @@ import pytest
 from std_msgs.msg import Float32
 
 from aiosugar import Action, Event, EventEngine, Topic
-from aiosugar._log import bounded as cut
-from aiosugar._numbers import is_positive_finite
-from aiosugar.config import read_sections
-from aiosugar.execute_method import MAX_JSON_DEPTH, parse_kwargs
-from aiosugar.parameters import MAX_STRING_CHARS, _refusal
+from aiosugar._component.config import read_sections
+from aiosugar._component.execute_method import MAX_JSON_DEPTH, parse_kwargs
+from aiosugar._component.parameters import MAX_STRING_CHARS, _refusal
+from aiosugar._core.checks import is_positive_finite
+from aiosugar._core.log import bounded as cut
 
 from .waiting import until
 
@@ -126,7 +126,7 @@ def test_an_unreadable_execute_method_answer_is_a_remote_action_error(response_j
     from aiosugar_interfaces.srv import ExecuteMethod
 
     from aiosugar import RemoteActionError
-    from aiosugar.execute_method import result_of
+    from aiosugar._component.execute_method import result_of
 
     with pytest.raises(RemoteActionError, match="unreadable answer") as error:
         result_of(ExecuteMethod.Response(success=True, response_json=response_json), "c", "m")

@@ -12,7 +12,7 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from std_msgs.msg import Float32
 
 from aiosugar import Action, BaseComponent, Bridge, ComponentConfig, Event, Topic, component_action
-from aiosugar.decorators import ComponentStateError
+from aiosugar._component.decorators import ComponentStateError
 
 from .waiting import matched
 

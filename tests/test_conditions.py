@@ -6,8 +6,8 @@ from sensor_msgs.msg import JointState, JoyFeedback
 from std_msgs.msg import Bool, Byte, Char, Float32, Float64MultiArray, Int32, String
 
 from aiosugar import Condition, Topic
-from aiosugar.blackboard import Entry
-from aiosugar.conditions import Leaf
+from aiosugar._engine.blackboard import Entry
+from aiosugar._engine.conditions import Leaf
 from aiosugar.ros import UnknownTypeError
 
 FLOAT = Topic("level", "Float32")

@@ -23,8 +23,8 @@ from aiosugar import (
     Topic,
     actions,
 )
-from aiosugar.conditions import Condition, condition_from_dict, trigger_from_dict
-from aiosugar.routing import route
+from aiosugar._engine.conditions import Condition, condition_from_dict, trigger_from_dict
+from aiosugar._launch.routing import route
 
 from .engine_helpers import Recorder, take_runs
 from .test_launcher import Recipe, Worker

@@ -353,7 +353,7 @@ async def test_action_errors_and_timeouts_are_outcomes(caplog) -> None:
 
 
 async def test_evaluation_errors_count_as_false_with_a_rate_limited_warning(caplog) -> None:
-    from aiosugar.conditions import Leaf
+    from aiosugar._engine.conditions import Leaf
 
     event = Event(Leaf(A, ("data",), "greater_than", "x"))  # hand-built: bypasses validation
     engine = EventEngine()

@@ -10,10 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from aiosugar import Action, BaseComponent, Event, Launcher, Topic, _shm, component_action
-from aiosugar.forking import ForkServer
-from aiosugar.forkserver import TEMPLATE_NAME
-from aiosugar.processes import SPAWN_ENV
+from aiosugar import Action, BaseComponent, Event, Launcher, Topic, component_action
+from aiosugar._procs import shm as _shm
+from aiosugar._procs.fork_client import ForkServer
+from aiosugar._procs.fork_server import TEMPLATE_NAME
+from aiosugar._procs.supervision import SPAWN_ENV
 
 from .processes import descendants, process_name
 from .test_flows import Worker

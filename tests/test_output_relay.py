@@ -3,7 +3,7 @@
 import threading
 import time
 
-from aiosugar._output import MAX_LINE, Lines, OutputRelay, cut
+from aiosugar._procs.output import MAX_LINE, Lines, OutputRelay, cut
 
 
 def test_a_long_line_is_cut_with_a_marker() -> None:

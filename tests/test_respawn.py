@@ -4,7 +4,7 @@ import asyncio
 
 import pytest
 
-from aiosugar.respawn import Respawner, RespawnPolicy
+from aiosugar._procs.respawn import Respawner, RespawnPolicy
 
 
 def test_policy_is_validated_and_backs_off_exponentially() -> None:

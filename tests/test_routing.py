@@ -4,7 +4,7 @@ import pytest
 from std_msgs.msg import Float32
 
 from aiosugar import Action, BaseComponent, Event, Topic, actions, component_action
-from aiosugar.routing import bridge_topic, route
+from aiosugar._launch.routing import bridge_topic, route
 
 STATUS = Topic("component_a/status", "ComponentStatus")
 TEST_TOPIC = Topic("test_topic", "Float32")

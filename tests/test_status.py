@@ -7,7 +7,7 @@ from aiosugar_interfaces.msg import ComponentStatus
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, component_action
-from aiosugar.status import Status
+from aiosugar._component.status import Status
 
 
 def test_setters_replace_the_state_and_clear_sources_on_recovery() -> None:

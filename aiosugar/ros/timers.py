@@ -7,7 +7,7 @@ import inspect
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 
-from .._numbers import is_positive_finite
+from .._core.checks import is_positive_finite
 from .abc import Timer
 
 log = logging.getLogger("aiosugar.ros")

@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from aiosugar import _shm
+from aiosugar._procs import shm as _shm
 
 from ..processes import descendants
 

@@ -16,8 +16,9 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from test_msgs.action import Fibonacci
 
-from aiosugar import BaseComponent, ComponentConfig, Launcher, _shm, actions
-from aiosugar.processes import SPAWN_ENV
+from aiosugar import BaseComponent, ComponentConfig, Launcher, actions
+from aiosugar._procs import shm as _shm
+from aiosugar._procs.supervision import SPAWN_ENV
 from aiosugar.ros import (
     CallTimeoutError,
     GoalFailedError,

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from aiosugar.ros import domain
-from aiosugar.ros.domain import DomainLockError, claim_domain, private_dir
+from aiosugar import testing as domain
+from aiosugar.testing import DomainLockError, claim_domain, private_dir
 
 OTHER_UID = 54321
 THIRD_UID = 54322

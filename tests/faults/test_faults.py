@@ -15,8 +15,8 @@ from lifecycle_msgs.msg import State
 from lifecycle_msgs.srv import GetState
 
 from aiosugar import Action, ComponentFallbacks, Event, Fallback, Launcher, RemoteActionError, Topic
-from aiosugar.forking import UNKNOWN_EXIT
-from aiosugar.forkserver import TEMPLATE_NAME
+from aiosugar._procs.fork_client import UNKNOWN_EXIT
+from aiosugar._procs.fork_server import TEMPLATE_NAME
 
 from ..processes import children, process_name
 from ..waiting import until

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from aiosugar import _shm
-from aiosugar.processes import SPAWN_ENV
+from aiosugar._procs import shm as _shm
+from aiosugar._procs.supervision import SPAWN_ENV
 
 from ..processes import descendants, process_name
 
@@ -50,7 +50,7 @@ class Recipe:
         self.read_until(lambda out: out.count(b"] active chatty_") == 3, _UP_TIMEOUT_S, "three active")
         spawned = descendants(self.proc.pid)
         children = [pid for pid in spawned if (process_name(pid) or "").startswith("chatty_")
-                    or _cmdline_has(pid, "aiosugar.process")]
+                    or _cmdline_has(pid, "aiosugar._procs.child")]
         return children, sorted(set(spawned) - set(children))
 
     def end(self) -> None:

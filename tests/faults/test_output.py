@@ -14,8 +14,8 @@ import pytest
 from aiosugar_interfaces.msg import ComponentStatus
 
 from aiosugar import Launcher
-from aiosugar._output import MAX_LINE
-from aiosugar.processes import SPAWN_ENV
+from aiosugar._procs.output import MAX_LINE
+from aiosugar._procs.supervision import SPAWN_ENV
 
 from ..processes import descendants
 from .output_components import Echo

@@ -25,9 +25,9 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import UInt64
 
-import aiosugar.delivery as delivery
+import aiosugar._component.relay as delivery
 from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, component_action
-from aiosugar.routing import bridge_topic
+from aiosugar._launch.routing import bridge_topic
 
 from ..waiting import until
 

@@ -20,8 +20,8 @@ from typing import Any
 import pytest
 
 from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, actions, component_action
+from aiosugar._procs.supervision import SPAWN_ENV
 from aiosugar.errors import NameConflictError
-from aiosugar.processes import SPAWN_ENV
 
 from ..waiting import until
 

@@ -13,7 +13,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
 
-from ..._log import RateLimitedLog
+from ..._core.log import RateLimitedLog
 from ..executors import ExecutorKind, check_executor_kind
 from .waitset import WaitSetExecutor
 

@@ -11,7 +11,7 @@ from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 
-from ..._mailbox import Mailbox
+from ..._core.mailbox import Mailbox
 from ..abc import GoalHandle as GoalHandleABC
 from ..errors import CallTimeoutError, GoalFailedError, GoalLostError, GoalRejectedError
 from .futures import adopt

@@ -8,7 +8,7 @@ import logging
 from collections.abc import Callable
 from typing import Any
 
-from ..._mailbox import Mailbox
+from ..._core.mailbox import Mailbox
 from ..abc import MessageHandler
 from ..abc import Subscription as SubscriptionABC
 

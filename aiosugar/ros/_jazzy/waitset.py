@@ -36,7 +36,7 @@ from rclpy.subscription import Subscription
 from rclpy.task import Task
 from rclpy.waitable import NumberOfEntities
 
-from ..._log import RateLimitedLog
+from ..._core.log import RateLimitedLog
 
 log = logging.getLogger("aiosugar.ros")
 _limited = RateLimitedLog(log)

@@ -1,0 +1,80 @@
+"""The Monitor: the main process's node that evaluates the events no component owns."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from std_msgs.msg import UInt64
+
+from aiosugar._component.relay import BRIDGE_BACKLOG, BRIDGE_MATCH_TIMEOUT_S, BRIDGE_QOS, BridgeLink
+from aiosugar._engine.action import Action
+from aiosugar._engine.engine import EventEngine
+from aiosugar._engine.events import Event
+from aiosugar._engine.topics import Topic
+from aiosugar._launch.routing import MONITOR_NODE, BridgeRoute, RoutingPlan
+from aiosugar.ros.abc import RosBridge
+
+__all__ = ["BRIDGE_BACKLOG", "BRIDGE_MATCH_TIMEOUT_S", "BRIDGE_QOS", "Monitor", "bridge_event"]
+
+
+def bridge_event(route: BridgeRoute) -> Event:
+    """The component's side of a bridge: every trigger delivered on the bridge topic fires the
+    actions (its ``BridgeInbox`` feeds them, once each)."""
+    event = route.event
+    return Event(Topic(route.topic, UInt64, qos_profile=BRIDGE_QOS), busy=event.busy,
+                 queue_size=event.queue_size, keep_event_delay=event.keep_event_delay,
+                 name=f"{event.name}@{route.component}")
+
+
+class Monitor:
+    """Runs the Monitor's part of a routing plan on a node named ``monitor``: system actions,
+    the Launcher's actions (same loop: an in-process hand-off), and one ``BridgeLink`` per bridge
+    topic that forwards a callable event's triggers to its component until it is done with them
+    (see ``aiosugar._component.relay``)."""
+
+    def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "") -> None:
+        self.node = bridge.create_node(MONITOR_NODE, namespace)
+        self.engine = EventEngine(self.node)
+        #: component name → the links forwarding triggers to it
+        self.links: dict[str, list[BridgeLink]] = {}
+        for route in (*plan.monitor, *plan.launcher):
+            self.engine.add(route.event, list(route.actions))
+        for bridge_route in plan.bridges:
+            self._forward(bridge_route)
+
+    def _forward(self, route: BridgeRoute) -> None:
+        """The Monitor's action for a bridge: hand each trigger to the route's ``BridgeLink``."""
+        link = BridgeLink(self.node, route.topic, route.component, route.event.name, route.event.busy)
+        self.engine.add(route.event, Action(link.signal, name=f"bridge({route.topic})"))
+        link.stats = self.engine.stats(route.event)  # the event's counters in the Monitor
+        self.links.setdefault(route.component, []).append(link)
+
+    def component_down(self, name: str) -> None:
+        """``name``'s process died (it is being respawned): its triggers wait, by busy policy."""
+        for link in self.links.get(name, ()):
+            link.down()
+
+    def component_back(self, name: str) -> None:
+        """``name``'s process was respawned: its links send it every trigger it is not done with."""
+        for link in self.links.get(name, ()):
+            link.back()
+
+    def component_gone(self, name: str) -> None:
+        """``name`` will not come back (given up on, or no respawn): its triggers are dropped."""
+        for link in self.links.get(name, ()):
+            link.gone()
+
+    async def __aenter__(self) -> Monitor:
+        await self.engine.__aenter__()
+        return self
+
+    async def __aexit__(self, *exc_info: Any) -> None:
+        try:
+            await self.engine.__aexit__(*exc_info)
+        finally:
+            try:
+                for links in self.links.values():
+                    for link in links:
+                        await link.aclose()
+            finally:
+                self.node.destroy()
