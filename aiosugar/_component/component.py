@@ -23,7 +23,6 @@ from typing import Any
 import anyio
 import attrs
 from aiosugar_interfaces.srv import ExecuteMethod
-from rclpy.validate_node_name import validate_node_name
 
 from aiosugar._component import execute_method
 from aiosugar._component.config import ComponentConfig
@@ -42,6 +41,7 @@ from aiosugar._engine.outcomes import EventRun, Trigger
 from aiosugar._engine.topics import Topic
 from aiosugar._engine.waiters import RunWaiters
 from aiosugar.ros.abc import RosBridge, Subscription
+from aiosugar.ros.names import check_node_name
 from aiosugar.ros.timers import LoopTimer
 from aiosugar.ros.types import resolve_type
 
@@ -102,7 +102,7 @@ class BaseComponent:
                  outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None,
                  config_file: str | None = None, fallbacks: Any = None, main_action_type: Any = None,
                  main_srv_type: Any = None) -> None:
-        validate_node_name(component_name)
+        check_node_name(component_name)
         self.node: Any = None
         self._fallback_runner: FallbackRunner | None = None
         self.fallbacks = fallbacks
@@ -355,7 +355,7 @@ class BaseComponent:
             subscription.close()
         self._subscriptions.clear()
         for publisher in self.publishers_dict.values():
-            self.node.rcl.destroy_publisher(publisher)
+            self.node.unpublish(publisher)
         self.publishers_dict.clear()
         self.inputs_msgs.clear()
 

@@ -15,16 +15,16 @@ applied as soon as the loop runs. Changes made through the component (``set_para
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import math
 import threading
 from typing import Any
 
 import attrs
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.parameter import Parameter
 
 from aiosugar._core.log import bounded
+from aiosugar.ros.abc import RosNode
 
 log = logging.getLogger("aiosugar.component")
 _SIMPLE = (bool, int, float, str)
@@ -51,30 +51,27 @@ def _refusal(name: str, current: Any, value: Any) -> str | None:
 class ConfigParameters:
     """The ROS parameters of one component's configuration, on its node."""
 
-    def __init__(self, component: Any, node: Any) -> None:
+    def __init__(self, component: Any, node: RosNode) -> None:
         self._component = component
-        self._rcl = node.rcl
+        self._parameters = node.parameters
         self._loop = asyncio.get_running_loop()
         self._loop_thread = threading.get_ident()
         self._syncing = False
         self.names = [field.name for field in attrs.fields(type(component.config))
                       if isinstance(getattr(component.config, field.name), _SIMPLE)]
         for name in self.names:
-            self._rcl.declare_parameter(name, getattr(component.config, name),
-                                        ParameterDescriptor(dynamic_typing=True))
-        self._rcl.add_pre_set_parameters_callback(self._normalise)
-        self._rcl.add_on_set_parameters_callback(self._on_set)
-        self._rcl.add_post_set_parameters_callback(self._on_stored)
+            self._parameters.declare(name, getattr(component.config, name))
+        self._parameters.on_set(normalise=self._normalise, check=self._check, stored=self._on_stored)
 
     def sync(self) -> None:
         """Write the configuration's current values to the parameters that differ."""
         config = self._component.config
-        changed = [Parameter(name, value=getattr(config, name)) for name in self.names
-                   if self._rcl.get_parameter(name).value != getattr(config, name)]
+        changed = {name: getattr(config, name) for name in self.names
+                   if self._parameters.get(name) != getattr(config, name)}
         if changed:
             self._syncing = True  # these values come from the config: nothing to apply
             try:
-                self._rcl.set_parameters(changed)
+                self._parameters.set(changed)
             finally:
                 self._syncing = False
 
@@ -82,44 +79,38 @@ class ConfigParameters:
         """A set made by ``sync`` (on the loop thread), not a request to apply."""
         return self._syncing and threading.get_ident() == self._loop_thread
 
-    def _normalise(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Each value as the config class converts it (an invalid one is left for ``_on_set``)."""
+    def _normalise(self, values: dict[str, Any]) -> dict[str, Any]:
+        """Each value as the config class converts it (an invalid one is left for ``_check``)."""
         if self._ours():
-            return parameters
-        normalised = []
-        for parameter in parameters:
-            if parameter.name in self.names:
-                try:
-                    value = getattr(attrs.evolve(self._component.config, **{parameter.name: parameter.value}),
-                                    parameter.name)
-                except (TypeError, ValueError):
-                    value = parameter.value
-                if value != parameter.value or type(value) is not type(parameter.value):
-                    parameter = Parameter(parameter.name, value=value)
-            normalised.append(parameter)
+            return values
+        normalised = dict(values)
+        for name, value in values.items():
+            if name in self.names:
+                with contextlib.suppress(TypeError, ValueError):
+                    normalised[name] = getattr(attrs.evolve(self._component.config, **{name: value}), name)
         return normalised
 
-    def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
-        """Validate, on whichever thread rclpy calls this."""
+    def _check(self, values: dict[str, Any]) -> str | None:
+        """Why a set is refused, or None; on whichever thread the set runs."""
         if self._ours():
-            return SetParametersResult(successful=True)
-        changes = {p.name: p.value for p in parameters if p.name in self.names}
+            return None
+        changes = {name: value for name, value in values.items() if name in self.names}
         config = self._component.config
         for name, value in changes.items():
             reason = _refusal(name, getattr(config, name), value)
             if reason is not None:
-                return SetParametersResult(successful=False, reason=reason)
+                return reason
         try:
             self._component.check_config(attrs.evolve(config, **changes))
         except (TypeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=bounded(str(exc)))
-        return SetParametersResult(successful=True)
+            return bounded(str(exc))
+        return None
 
-    def _on_stored(self, parameters: list[Parameter]) -> None:
+    def _on_stored(self, values: dict[str, Any]) -> None:
         """Apply what was stored: on the loop, before the request is answered (bounded)."""
         if self._ours():
             return
-        changes = {p.name: p.value for p in parameters if p.name in self.names}
+        changes = {name: value for name, value in values.items() if name in self.names}
         if not changes:
             return
         if threading.get_ident() == self._loop_thread:

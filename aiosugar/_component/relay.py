@@ -48,7 +48,6 @@ import logging
 from collections import OrderedDict, deque
 from typing import Any
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
 
 from aiosugar._core.log import RateLimitedLog
@@ -56,14 +55,14 @@ from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import EventStats, Trigger
 from aiosugar._engine.topics import Topic
 from aiosugar.ros.abc import RosNode, Subscription
+from aiosugar.ros.qos import reliable
 
 log = logging.getLogger("aiosugar.monitor")
 _limited = RateLimitedLog(log)
 
 #: Bridge and acknowledgement topics: reliable and volatile (transient-local would replay old
 #: triggers each time the component is activated again), deep enough for the backlog's bursts.
-BRIDGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+BRIDGE_QOS = reliable(1000)
 #: seconds a trigger waits for the (alive) component to take it before it is counted as dropped
 BRIDGE_MATCH_TIMEOUT_S = 30.0
 #: triggers one link keeps at most (forwarded and not done, or held); beyond: dropped and logged
@@ -365,7 +364,7 @@ class BridgeInbox:
             for number in sorted(self._pending):
                 self._acknowledge(number | ACK_DONE)
             self._pending.clear()
-        self._node.rcl.destroy_publisher(self._ack)
+        self._node.unpublish(self._ack)
 
     def _acknowledge(self, value: int) -> None:
         try:

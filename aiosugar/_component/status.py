@@ -137,7 +137,7 @@ class StatusPublisher:
 
     def publish(self) -> None:
         self._publisher.publish(self._status.msg)
-        stamp = self._node.rcl.get_clock().now().to_msg()
+        stamp = self._node.stamp()
         self._diagnostics.publish(self._status.diagnostics(self._node.fully_qualified_name, stamp))
 
     def retime(self, rate: float) -> None:

@@ -45,10 +45,3 @@ def bounded(value: Any, limit: int = PEER_TEXT_LIMIT) -> str:
 #: ``ros_log_level`` names → Python logging levels (rclpy's ``LoggingSeverity`` has the same names)
 LOG_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING, "error": logging.ERROR,
               "fatal": logging.CRITICAL}
-
-
-def set_node_log_level(node: Any, level: str) -> None:
-    """Set a bridge node's rclpy logger to ``level`` (a ``LOG_LEVELS`` name)."""
-    from rclpy.logging import LoggingSeverity
-
-    node.rcl.get_logger().set_level(LoggingSeverity[level.upper()])

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from aiosugar._core.checks import is_positive_finite
-from aiosugar._engine.fields import FieldType, message_type, step
 from aiosugar._engine.operators import CONTAINS, EQUALITY, LIST_MEMBERSHIP, MEMBERSHIP, OPERATORS, ORDERING
 from aiosugar._engine.topics import Topic
+from aiosugar.ros.fields import FieldType, message_type, step
 
 _SCALARS = frozenset({float, int, bool, str, bytes})
 #: Version of the JSON produced by ``to_json``; ``from_json`` refuses others.

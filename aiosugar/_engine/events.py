@@ -21,6 +21,7 @@ from aiosugar._engine.conditions import (
     trigger_from_dict,
 )
 from aiosugar._engine.topics import Topic
+from aiosugar.ros.types import is_ros_node
 
 Busy = Literal["drop", "queue", "latest", "restart"]
 BUSY_POLICIES: tuple[str, ...] = ("drop", "queue", "latest", "restart")
@@ -164,11 +165,7 @@ def is_component_action(fn: Any) -> bool:
     owner = getattr(fn, "__self__", None)
     if owner is None:
         return False
-    try:
-        from rclpy.node import Node
-    except ImportError:  # pragma: no cover - rclpy is a dependency
-        return False
-    return isinstance(owner, Node)
+    return is_ros_node(owner)
 
 
 def _check_callable(fn: Callable[..., Any], name: str) -> None:

@@ -5,19 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from rclpy.expand_topic_name import expand_topic_name
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from aiosugar._core.checks import is_positive_finite
+from aiosugar.ros.names import resolve_topic_name
+from aiosugar.ros.qos import QoSProfile, is_qos, qos_from_dict, qos_to_dict, reliable
 from aiosugar.ros.types import resolve_type, type_name
 
 if TYPE_CHECKING:
     from aiosugar._engine.conditions import Condition, MsgPath, SilentFor
-
-
-def _default_qos() -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,29 +106,22 @@ class Topic:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Topic:
         try:
-            return cls(data["name"], data["msg_type"], QoSProfile(**data["qos"]), data["data_timeout"])
-        except (KeyError, TypeError) as exc:
+            return cls(data["name"], data["msg_type"], qos_from_dict(data["qos"]), data["data_timeout"])
+        except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"invalid topic JSON {data!r}: {exc}") from None
 
 
 def resolve_name(name: str, namespace: str = "/", node: str = "aiosugar") -> str:
     """A topic name fully resolved (ROS rules) for node ``node`` in ``namespace`` (a relative
     namespace, such as ``robot2``, is taken from the root, as a node takes it)."""
-    return expand_topic_name(name, node, "/" + namespace.strip("/"))
-
-
-def qos_to_dict(qos: QoSProfile) -> dict[str, int]:
-    return {"history": int(qos.history), "depth": qos.depth, "reliability": int(qos.reliability),
-            "durability": int(qos.durability)}
+    return resolve_topic_name(name, namespace, node)
 
 
 def _as_qos(qos: Any) -> QoSProfile:
     if qos is None:
-        return _default_qos()
-    if isinstance(qos, QoSProfile):
+        return reliable(10)
+    if is_qos(qos):
         return qos
     if isinstance(qos, int) and not isinstance(qos, bool) and qos > 0:
-        profile = _default_qos()
-        profile.depth = qos
-        return profile
+        return reliable(qos)
     raise TypeError(f"qos_profile must be an rclpy QoSProfile, a positive depth or None, not {qos!r}")

@@ -24,7 +24,7 @@ from aiosugar._component.component import BaseComponent
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import BringupError, EngineStoppedError, NameConflictError, ProcessExitedError
-from aiosugar._core.log import LOG_LEVELS, set_node_log_level
+from aiosugar._core.log import LOG_LEVELS
 from aiosugar._core.signals import run
 from aiosugar._engine.action import Action
 from aiosugar._engine.events import Event
@@ -385,7 +385,7 @@ class Launcher:
         assert self._bridge is not None
         node = await component.attach(self._bridge, self.namespace, routed)
         if component.node_name in self._log_levels:
-            set_node_log_level(node, self._log_levels[component.node_name])
+            node.set_log_level(self._log_levels[component.node_name])
 
     async def __aexit__(self, *exc_info: Any) -> None:
         """Stop the Monitor first (no action may start a component being shut down), then the

@@ -34,7 +34,7 @@ from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._core.log import LOG_LEVELS, set_node_log_level
+from aiosugar._core.log import LOG_LEVELS
 from aiosugar._procs import control as _control
 from aiosugar._procs import remote_runs as traces
 from aiosugar._procs import shm as _shm
@@ -143,7 +143,7 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
         node = await component.attach(bridge, process_spec.namespace, process_spec.routed)
         try:
             if process_spec.log_level:
-                set_node_log_level(node, process_spec.log_level)
+                node.set_log_level(process_spec.log_level)
             node.state_listeners.append(lambda label: control.write(_control.line({"state": label})))
             component.health_status.add_heartbeat_listener(lambda: control.write(_control.BEAT))
             routed = {event.id for event, _ in process_spec.routed}

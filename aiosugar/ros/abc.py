@@ -8,7 +8,7 @@ future rclpy ``AsyncNode`` backend can replace it without touching callers.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
 from typing import Any
 
 #: A message handler run on the loop: ``def`` (called inline) or ``async def`` (awaited in order).
@@ -80,6 +80,42 @@ class Timer(ABC):
         """Tick every ``period`` s from now on (a callback in progress finishes first)."""
 
 
+#: ``set_log_level`` names, lowest first (rclpy's ``LoggingSeverity`` names, lower case)
+LOG_LEVEL_NAMES = ("debug", "info", "warn", "error", "fatal")
+
+
+class Parameters(ABC):
+    """A node's ROS parameters, with plain Python values (bool, int, float, str and lists of them).
+
+    The standard parameter services of the node (``list/get/set_parameters``) answer on the
+    bridge's executor thread: the hooks given to ``on_set`` run there, not on the loop, and must
+    not touch loop state. Not guaranteed: the order of hooks registered by two callers.
+    """
+
+    @abstractmethod
+    def declare(self, name: str, value: Any) -> None:
+        """Declare ``name`` with ``value``; its type may change on later sets (dynamic typing).
+        ``ValueError`` if it is declared already or the name or value is invalid."""
+
+    @abstractmethod
+    def get(self, name: str) -> Any:
+        """The value of a declared parameter; ``KeyError`` if it is not declared."""
+
+    @abstractmethod
+    def set(self, values: Mapping[str, Any]) -> None:
+        """Set declared parameters at once, through the hooks of ``on_set`` (which see the
+        set as any other); ``ValueError`` with the reason if it is refused."""
+
+    @abstractmethod
+    def on_set(self, *, normalise: Callable[[dict[str, Any]], dict[str, Any]],
+               check: Callable[[dict[str, Any]], str | None],
+               stored: Callable[[dict[str, Any]], None]) -> None:
+        """Hooks for every set, by any caller, in this order: ``normalise`` returns the values to
+        store instead of those requested; ``check`` returns None to accept them or the reason to
+        refuse (the request is answered with it); ``stored`` sees what was stored, before the
+        request is answered."""
+
+
 class RosNode(ABC):
     """A ROS node whose entities deliver to the loop."""
 
@@ -97,6 +133,10 @@ class RosNode(ABC):
     @abstractmethod
     def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
         """A publisher whose ``publish(msg)`` may be called from the loop (it does not block)."""
+
+    @abstractmethod
+    def unpublish(self, publisher: Any) -> None:
+        """Destroy a publisher made by ``publisher`` (publishing on it afterwards raises)."""
 
     @abstractmethod
     def client(self, srv_type: Any, name: str, qos: QoS | None = None) -> Any: ...
@@ -141,6 +181,20 @@ class RosNode(ABC):
         ``timeout`` s: True; False when none answered (a process that ended without leaving the
         graph is listed until its discovery lease ends); None when none is known to serve them
         (at once; with ``discover``, after waiting ``timeout`` s for one to be discovered)."""
+
+    @property
+    @abstractmethod
+    def parameters(self) -> Parameters:
+        """This node's ROS parameters."""
+
+    @abstractmethod
+    def set_log_level(self, level: str) -> None:
+        """Set this node's ROS logger level (one of ``LOG_LEVEL_NAMES``, any case); ``ValueError``
+        for another name."""
+
+    @abstractmethod
+    def stamp(self) -> Any:
+        """The current time of this node's clock as a ``builtin_interfaces/Time`` message."""
 
     @abstractmethod
     def destroy(self) -> None: ...

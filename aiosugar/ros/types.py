@@ -89,3 +89,10 @@ def _unknown_message(spec: str, kind: Kind) -> str:
     hint = f"; did you mean {', '.join(close)}?" if close else ""
     return (f"unknown ROS {kind} type {spec!r}: write 'pkg/{kind}/Name' of an installed package "
             f"or a short name from {', '.join(SHORT_NAME_PACKAGES[:6])}, ...{hint}")
+
+
+def is_ros_node(value: Any) -> bool:
+    """True for an rclpy node (a ``Node`` or a subclass, such as a lifecycle node)."""
+    from rclpy.node import Node
+
+    return isinstance(value, Node)

@@ -11,12 +11,13 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_services_default
 from rclpy.type_support import check_is_valid_srv_type
 
-from ..abc import GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
+from ..abc import LOG_LEVEL_NAMES, GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
 from ..errors import ServerLostError, ServiceUnavailableError
 from ..timers import LoopTimer
 from ..types import resolve_type
 from . import services
 from .inbox import Inbox
+from .parameters import JazzyParameters
 from .services import LoopService
 from .subscription import Subscription
 
@@ -38,6 +39,7 @@ class JazzyNode(RosNode):
         self._subscriptions: list[Subscription] = []
         self._services: list[LoopService] = []
         self._timers: list[LoopTimer] = []
+        self._parameters: JazzyParameters | None = None
 
     @property
     def fully_qualified_name(self) -> str:
@@ -60,6 +62,9 @@ class JazzyNode(RosNode):
 
     def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
         return self.rcl.create_publisher(resolve_type(msg_type, "msg"), topic, qos)
+
+    def unpublish(self, publisher: Any) -> None:
+        self.rcl.destroy_publisher(publisher)
 
     def client(self, srv_type: Any, name: str, qos: QoS | None = None) -> Any:
         return self.rcl.create_client(resolve_type(srv_type, "srv"), name,
@@ -136,6 +141,22 @@ class JazzyNode(RosNode):
         finally:
             self.rcl.destroy_client(client)
         return True
+
+    @property
+    def parameters(self) -> JazzyParameters:
+        if self._parameters is None:
+            self._parameters = JazzyParameters(self.rcl)
+        return self._parameters
+
+    def set_log_level(self, level: str) -> None:
+        from rclpy.logging import LoggingSeverity
+
+        if not isinstance(level, str) or level.lower() not in LOG_LEVEL_NAMES:
+            raise ValueError(f"a log level is one of {', '.join(LOG_LEVEL_NAMES)}, not {level!r}")
+        self.rcl.get_logger().set_level(LoggingSeverity[level.upper()])
+
+    def stamp(self) -> Any:
+        return self.rcl.get_clock().now().to_msg()
 
     def destroy(self) -> None:
         for sub in list(self._subscriptions):

@@ -9,7 +9,7 @@ from typing import Any
 
 from rosidl_parser import definition as idl
 
-from aiosugar.ros.types import type_name
+from .types import type_name
 
 _FLOATS = {"float", "double", "long double"}
 _INTS = {"char", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
