@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
-from typing import Any
+from typing import Any, Protocol
 
 #: A message handler run on the loop: ``def`` (called inline) or ``async def`` (awaited in order).
 MessageHandler = Callable[[Any], Awaitable[None] | None]
@@ -80,6 +80,52 @@ class Timer(ABC):
         """Tick every ``period`` s from now on (a callback in progress finishes first)."""
 
 
+class Publisher(Protocol):
+    """A publisher made by ``RosNode.publisher``."""
+
+    def publish(self, msg: Any) -> None:
+        """Send ``msg`` (of the publisher's type); never blocks the loop."""
+
+
+class ServiceClient(Protocol):
+    """A service client made by ``RosNode.client``: pass it to ``RosNode.call``."""
+
+    def service_is_ready(self) -> bool:
+        """Whether a server of its service is discovered now."""
+
+
+class ServiceServer(Protocol):
+    """A service made by ``RosNode.serve``: pass it to ``RosNode.unserve``."""
+
+    @property
+    def srv_name(self) -> str: ...
+
+
+class ActionClient(Protocol):
+    """An action client made by ``RosNode.action_client``: pass it to ``RosNode.send_goal``."""
+
+    def server_is_ready(self) -> bool:
+        """Whether a server of its action is discovered now."""
+
+
+class ActionServer(Protocol):
+    """An action server made by ``RosNode.action_server``."""
+
+    async def close(self) -> None:
+        """Stop taking goals, cancel the running ones and destroy the server."""
+
+
+class LifecycleState(Protocol):
+    """A lifecycle state: ``label`` (``unconfigured``, ``inactive``, ``active``, ``finalized``,
+    or a transition state such as ``activating``) and its ``lifecycle_msgs/State`` id."""
+
+    @property
+    def label(self) -> str: ...
+
+    @property
+    def state_id(self) -> int: ...
+
+
 #: ``set_log_level`` names, lowest first (rclpy's ``LoggingSeverity`` names, lower case)
 LOG_LEVEL_NAMES = ("debug", "info", "warn", "error", "fatal")
 
@@ -131,38 +177,39 @@ class RosNode(ABC):
                   handler: MessageHandler | None = None, buffer: int = 1000) -> Subscription: ...
 
     @abstractmethod
-    def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
+    def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Publisher:
         """A publisher whose ``publish(msg)`` may be called from the loop (it does not block)."""
 
     @abstractmethod
-    def unpublish(self, publisher: Any) -> None:
+    def unpublish(self, publisher: Publisher) -> None:
         """Destroy a publisher made by ``publisher`` (publishing on it afterwards raises)."""
 
     @abstractmethod
-    def client(self, srv_type: Any, name: str, qos: QoS | None = None) -> Any: ...
+    def client(self, srv_type: Any, name: str, qos: QoS | None = None) -> ServiceClient: ...
 
     @abstractmethod
-    async def call(self, client: Any, request: Any, *, timeout: float | None = 5.0) -> Any:
+    async def call(self, client: ServiceClient, request: Any, *, timeout: float | None = 5.0) -> Any:
         """Send ``request`` and await the response; the deadline covers finding the server too.
         ``ServerLostError`` once every server that got the request has left the ROS graph."""
 
     @abstractmethod
-    def serve(self, srv_type: Any, name: str, handler: ServiceHandler, qos: QoS | None = None) -> Any:
+    def serve(self, srv_type: Any, name: str, handler: ServiceHandler,
+              qos: QoS | None = None) -> ServiceServer:
         """Answer a service on the loop; the response is sent when the handler returns."""
 
     @abstractmethod
-    def unserve(self, service: Any) -> None:
+    def unserve(self, service: ServiceServer) -> None:
         """Stop answering a service made by ``serve`` (handlers still running are cancelled)."""
 
     @abstractmethod
-    def action_client(self, action_type: Any, name: str) -> Any: ...
+    def action_client(self, action_type: Any, name: str) -> ActionClient: ...
 
     @abstractmethod
-    def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> Any:
+    def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> ActionServer:
         """Serve an action whose goals run ``execute(goal_handle)`` on the loop (``await server.close()``)."""
 
     @abstractmethod
-    async def send_goal(self, client: Any, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
+    async def send_goal(self, client: ActionClient, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
         """Send ``goal``; returns once accepted, raises ``GoalRejectedError`` if refused."""
 
     @abstractmethod
@@ -200,6 +247,42 @@ class RosNode(ABC):
     def destroy(self) -> None: ...
 
 
+class LifecycleNode(RosNode):
+    """A managed (lifecycle) node whose transitions run on the loop.
+
+    Transitions are serialised; each runs the owner's hook for it and ends in the state the hook's
+    result selects. The standard ``change_state`` service drives the same machine.
+    """
+
+    #: called on the loop with the state's label when a transition starts (its transition state)
+    #: and when it ends (the new primary state)
+    state_listeners: list[Callable[[str], None]]
+
+    @property
+    @abstractmethod
+    def state(self) -> LifecycleState:
+        """The current state."""
+
+    @abstractmethod
+    async def change_state(self, transition: int | str) -> bool:
+        """Run one transition (by id or label); False when it is not valid now or its hook fails."""
+
+    async def configure(self) -> bool:
+        return await self.change_state("configure")
+
+    async def activate(self) -> bool:
+        return await self.change_state("activate")
+
+    async def deactivate(self) -> bool:
+        return await self.change_state("deactivate")
+
+    async def cleanup(self) -> bool:
+        return await self.change_state("cleanup")
+
+    async def shutdown(self) -> bool:
+        return await self.change_state("shutdown")
+
+
 class RosBridge(ABC):
     """One per process: owns the ROS context and the executor thread, hands work to the loop."""
 
@@ -215,7 +298,9 @@ class RosBridge(ABC):
     def create_node(self, name: str, namespace: str = "") -> RosNode: ...
 
     @abstractmethod
-    def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None) -> Any: ...
+    def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None) -> LifecycleNode:
+        """A lifecycle node; ``hooks`` has the transition hooks (``on_configure``, ``on_activate``,
+        ``on_deactivate``, ``on_cleanup``, ``on_shutdown``, ``on_error``; ``def`` or ``async def``)."""
 
     async def __aenter__(self) -> RosBridge:
         await self.start()

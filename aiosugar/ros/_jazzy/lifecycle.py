@@ -13,6 +13,7 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
+from ..abc import LifecycleNode as LifecycleNodeABC
 from .inbox import Inbox
 from .node import JazzyNode
 from .services import LoopService
@@ -30,7 +31,7 @@ _HOOKS = {
 }
 
 
-class JazzyLifecycleNode(JazzyNode):
+class JazzyLifecycleNode(JazzyNode, LifecycleNodeABC):
     """An rclpy ``LifecycleNode`` whose transitions are driven from the loop.
 
     rclpy runs transition callbacks inside the ``change_state`` service on the executor thread,
@@ -73,21 +74,6 @@ class JazzyLifecycleNode(JazzyNode):
     def state(self) -> LifecycleState:
         state_id, label = self.rcl._state_machine.current_state
         return LifecycleState(state_id=state_id, label=label)
-
-    async def configure(self) -> bool:
-        return await self.change_state("configure")
-
-    async def activate(self) -> bool:
-        return await self.change_state("activate")
-
-    async def deactivate(self) -> bool:
-        return await self.change_state("deactivate")
-
-    async def cleanup(self) -> bool:
-        return await self.change_state("cleanup")
-
-    async def shutdown(self) -> bool:
-        return await self.change_state("shutdown")
 
     async def change_state(self, transition: int | str) -> bool:
         """Run one transition (by id or label); False when it is not valid now or its hook fails."""
