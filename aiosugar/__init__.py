@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from aiosugar._component.decorators import component_action, component_fallback
     from aiosugar._component.fallbacks import ComponentFallbacks, Fallback
     from aiosugar._core.signals import run
-    from aiosugar._engine.action import Action, MissingTriggerData
+    from aiosugar._engine.action import Action
     from aiosugar._engine.conditions import Condition, MsgPath, SilentFor
     from aiosugar._engine.engine import EventEngine
     from aiosugar._engine.events import Event
@@ -26,8 +26,11 @@ if TYPE_CHECKING:
     from aiosugar._launch.launcher import Launcher
     from aiosugar._launch.monitor import Monitor
     from aiosugar.errors import (
+        AiosugarError,
         BringupError,
+        ComponentStateError,
         EngineStoppedError,
+        MissingTriggerData,
         NameConflictError,
         ProcessExitedError,
         RemoteActionError,
@@ -37,11 +40,13 @@ if TYPE_CHECKING:
 #: public name -> the module that defines it (relative to this package)
 _EXPORTS = {
     "Action": "._engine.action",
+    "AiosugarError": ".errors",
     "ActionOutcome": "._engine.outcomes",
     "BaseComponent": "._component.component",
     "BringupError": ".errors",
     "Bridge": ".ros",
     "ComponentConfig": "._component.config",
+    "ComponentStateError": ".errors",
     "ComponentFallbacks": "._component.fallbacks",
     "Condition": "._engine.conditions",
     "EngineStoppedError": ".errors",
@@ -51,7 +56,7 @@ _EXPORTS = {
     "EventStats": "._engine.outcomes",
     "Fallback": "._component.fallbacks",
     "Launcher": "._launch.launcher",
-    "MissingTriggerData": "._engine.action",
+    "MissingTriggerData": ".errors",
     "Monitor": "._launch.monitor",
     "MsgPath": "._engine.conditions",
     "NameConflictError": ".errors",
@@ -70,11 +75,13 @@ _SUBMODULES = ("actions", "errors", "ros", "routing", "testing")
 __all__ = [
     "Action",
     "ActionOutcome",
+    "AiosugarError",
     "BaseComponent",
     "Bridge",
     "BringupError",
     "ComponentConfig",
     "ComponentFallbacks",
+    "ComponentStateError",
     "Condition",
     "EngineStoppedError",
     "Event",

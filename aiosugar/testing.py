@@ -28,6 +28,7 @@ import random
 import stat
 from collections.abc import Iterator
 
+from .errors import AiosugarError
 from .ros import FAST_DISCOVERY_PROFILE
 
 log = logging.getLogger("aiosugar.ros")
@@ -40,7 +41,7 @@ SHARED_LOCK_DIR = "/tmp"
 _OPEN_FLAGS = os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
 
 
-class DomainLockError(RuntimeError):
+class DomainLockError(AiosugarError, RuntimeError):
     """The directory for domain locks is unsafe (not a private directory of this user)."""
 
 

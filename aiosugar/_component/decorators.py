@@ -13,11 +13,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
 
+from aiosugar._core.exceptions import ComponentStateError
+
 F = TypeVar("F", bound=Callable[..., Any])
-
-
-class ComponentStateError(RuntimeError):
-    """A component method was called in a lifecycle state it does not run in."""
 
 
 @dataclass(frozen=True)

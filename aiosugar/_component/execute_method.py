@@ -156,8 +156,9 @@ def method_request(method: str, kwargs: dict[str, Any], what: str) -> ExecuteMet
 
 
 def result_of(response: ExecuteMethod.Response, component: str, name: str) -> Any:
-    """The method's result; ``RemoteActionError`` when it failed or was refused, or when its
-    answer is not JSON (or nests beyond what the parser takes)."""
+    """The method's result; ``RemoteActionError`` when it failed or was refused, when its result
+    could not be sent back (not JSON serialisable: ``kind`` ``TypeError``), or when its answer is
+    not JSON (or nests beyond what the parser takes)."""
     if response.response_json:
         try:
             return json.loads(response.response_json)
@@ -167,5 +168,5 @@ def result_of(response: ExecuteMethod.Response, component: str, name: str) -> An
     if not response.success:
         raise RemoteActionError("ExecuteMethodError", f"component '{component}': {response.error_msg}")
     if response.error_msg:  # it ran, but its result could not come back
-        raise TypeError(f"component '{component}': {response.error_msg}")
+        raise RemoteActionError("TypeError", f"component '{component}': {response.error_msg}")
     return None

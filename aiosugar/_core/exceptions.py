@@ -1,25 +1,40 @@
-"""Errors a recipe can catch from the engine, the launcher and components in other processes."""
+"""The classes of aiosugar's errors (importable, and their tree drawn, in :mod:`aiosugar.errors`)."""
 
 from __future__ import annotations
 
 
-class EngineStoppedError(RuntimeError):
+class AiosugarError(Exception):
+    """Base class of every error aiosugar raises on purpose."""
+
+
+class EngineStoppedError(AiosugarError, RuntimeError):
     """The engine is not running (``wait_for`` outside ``async with``, or it stopped meanwhile)."""
 
 
-class RemoteActionError(RuntimeError):
-    """An action that failed in another process (``kind`` is the exception's type name there)."""
+class MissingTriggerData(AiosugarError, LookupError):
+    """A dynamic argument's topic had no valid message in the trigger's data."""
+
+
+class ComponentStateError(AiosugarError, RuntimeError):
+    """A component method was called in a lifecycle state it does not run in."""
+
+
+class RemoteActionError(AiosugarError, RuntimeError):
+    """An action that failed in another process, whatever the channel it came back on (the
+    ``execute_method`` service, the control pipe, a run report): ``kind`` is the exception's type
+    name there (or what went wrong on the way back, such as ``ExecuteMethodError`` for a refused
+    request), the message says what and where."""
 
     def __init__(self, kind: str, message: str) -> None:
         super().__init__(f"{kind}: {message}" if message else kind)
         self.kind = kind
 
 
-class ProcessExitedError(RuntimeError):
+class ProcessExitedError(AiosugarError, RuntimeError):
     """A component's process ended while the launcher still needed it."""
 
 
-class BringupError(RuntimeError):
+class BringupError(AiosugarError, RuntimeError):
     """The launcher could not bring the system up (what ``async with launcher`` raises then, once
     everything it started is shut down again): ``components`` names those that failed, and the
     message says, in one line, which and why (the full cause is the ``__cause__``)."""

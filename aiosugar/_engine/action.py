@@ -8,13 +8,10 @@ from collections.abc import Awaitable, Callable, Mapping
 from typing import Any
 
 from aiosugar._core.checks import is_positive_finite
+from aiosugar._core.exceptions import MissingTriggerData
 from aiosugar._engine.conditions import MsgPath, resolve_path
 from aiosugar._engine.topics import Topic
 from aiosugar.ros.abc import RosNode
-
-
-class MissingTriggerData(LookupError):
-    """A dynamic argument's topic had no valid message in the trigger's data."""
 
 
 class Action:

@@ -24,7 +24,7 @@ from collections.abc import Awaitable, Callable
 from typing import Any, TextIO
 
 from aiosugar._core.checks import is_positive_finite
-from aiosugar._core.exceptions import ProcessExitedError
+from aiosugar._core.exceptions import ProcessExitedError, RemoteActionError
 from aiosugar._procs import control as _control
 from aiosugar._procs import output as _output
 from aiosugar._procs import shm as _shm
@@ -166,7 +166,8 @@ class ComponentProcess:
         ``response_json``. ``ValueError`` when the request is larger than the channel takes."""
         reply = await self._command("execute", name=name, kwargs_json=kwargs_json)
         if not isinstance(reply, dict):
-            raise RuntimeError(f"component '{self.name}': malformed execute reply {str(reply)[:200]!r}")
+            raise RemoteActionError("MalformedReply",
+                                    f"component '{self.name}': execute reply {str(reply)[:200]!r}")
         return reply
 
     async def _command(self, op: str, **kwargs: Any) -> Any:

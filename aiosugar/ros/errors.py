@@ -1,9 +1,12 @@
-"""Exceptions raised by the ROS bridge at the caller, on the loop."""
+"""Exceptions raised by the ROS bridge at the caller, on the loop (the whole tree of aiosugar's
+errors is drawn in :mod:`aiosugar.errors`)."""
 
 from __future__ import annotations
 
+from .._core.exceptions import AiosugarError
 
-class BridgeError(Exception):
+
+class BridgeError(AiosugarError):
     """Base class of every error the bridge raises."""
 
 
