@@ -1,7 +1,7 @@
 """A component's ``execute_method`` service, both ends.
 
 Server: only methods decorated with ``@component_action`` / ``@component_fallback`` are callable,
-as ``method(**json.loads(kwargs_json))``; Sugarcoat's response mapping (reference §7.9): a bool
+as ``method(**json.loads(kwargs_json))``; Sugarcoat's response mapping: a bool
 sets ``success`` (``response_json`` is ``true``/``false``; False also says so in ``error_msg``),
 None gives success and no JSON, anything else its JSON (or success with an error message when it
 is not serialisable); unknown names, bad JSON and exceptions give ``success=False`` and a message.

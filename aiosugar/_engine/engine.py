@@ -97,8 +97,8 @@ class _Deadline:
 class _Ticker:
     """Polls the callable events of one engine that share a check rate, on one grid of loop time.
 
-    One loop timer re-armed per tick (a ``call_at`` chain) serves the whole group: a wake-up costs
-    ~70 µs of CPU, mostly in the kernel, so a timer per event multiplied it. Sync callables run
+    One loop timer re-armed per tick (a ``call_at`` chain) serves the whole group, so the process
+    pays one wake-up per tick and rate, however many events share it. Sync callables run
     inline in the timer callback (no task, no generator). The grid is the multiples of the period in
     loop time, so same-rate groups of other engines in the process wake with this one; it does not
     drift, and after an overrun the missed ticks are skipped (logged at debug), not run as a burst. An
@@ -168,7 +168,7 @@ class EventEngine:
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
     an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` (``trace=False``
-    saves its ~0.1 ms of CPU per run on high-rate events); without one, feed messages yourself with
+    saves that CPU on high-rate events); without one, feed messages yourself with
     ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.

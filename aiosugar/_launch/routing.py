@@ -1,6 +1,6 @@
 """Routing: which owner evaluates each event and runs each of its actions (a pure function).
 
-The decision tree of the seed, per (event, action):
+The routing decision tree of the architecture, per (event, action):
 
 - topic condition + component action → that component (it subscribes to the topics itself);
 - topic condition + system action → the Monitor;

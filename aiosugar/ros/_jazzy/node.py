@@ -98,7 +98,8 @@ class JazzyNode(RosNode):
         self._services.append(service)
         self.rcl._wake_executor()
 
-    # rclpy.action is imported on first use: it pulls in numpy (~70 ms and ~11 MB per process)
+    # rclpy.action is imported on first use: it pulls in numpy, which a process without actions
+    # never pays for (docs/design.md has the cost)
 
     def action_client(self, action_type: Any, name: str) -> Any:
         from rclpy.action import ActionClient
