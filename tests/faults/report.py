@@ -1,4 +1,4 @@
-"""Run the fault scenarios three times in a row and print the README's table.
+"""Run the fault scenarios three times in a row and print the fault table of docs/guides/resilience.md.
 
 ``python -m tests.faults.report [--runs 3]`` (from the repository root): each run is a full
 ``pytest tests/faults``; a scenario's outcome is what every run recorded (or how many runs did),
