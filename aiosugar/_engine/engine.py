@@ -4,7 +4,8 @@ One engine per owner (the Monitor, each component). It is driven by one loop: me
 the loop (the bridge's hand-off calls ``feed``), so the blackboard and every event's state have a
 single writer and need no locks. Evaluation runs inline in ``feed``; triggered actions run as tasks
 of the engine's task group, so a slow action never delays evaluation. Deadline events
-(``topic.silent_for``) are timers on the loop (``_Deadline``), pushed back by the topic's messages.
+(``topic.silent_for``) are forward-only deadlines on the loop (``aiosugar._core.deadline``), pushed
+by the topic's messages.
 Callable events are polled by one loop timer per check rate (``_Ticker``), not one task per event.
 """
 
@@ -22,6 +23,7 @@ from typing import Any
 import anyio
 from anyio.abc import TaskGroup
 
+from aiosugar._core.deadline import Deadline
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
 from aiosugar._engine.action import Action, SystemAction
@@ -61,37 +63,12 @@ class _Watch:
         self.last_msg: Any = None
         self.stats = EventStats()
         self.runner: EventRunner | None = None
-        #: the timer of a deadline event (``topic.silent_for``), None for other events
-        self.deadline: _Deadline | None = None
+        #: the deadline of a deadline event (``topic.silent_for``), None for other events
+        self.deadline: Deadline | None = None
         #: the running evaluation of an ``async def`` callable (the event skips ticks meanwhile)
         self.polling: asyncio.Task[None] | None = None
         #: ticks skipped by the running evaluation, logged when it ends
         self.skipped = 0
-
-
-class _Deadline:
-    """The timer of one deadline event in one engine: due ``seconds`` after the last message.
-
-    A message only moves ``due`` (O(1): no timer is cancelled or created per message). The loop
-    timer, armed for the first deadline, checks ``due`` when it expires: still ahead (messages
-    came meanwhile) → it sleeps again until then, so a topic that keeps publishing costs at most
-    one wake-up per ``seconds``; reached → the event fires and the timer is not re-armed until the
-    next message. ``due`` is in the engine's clock; the timer sleeps the difference in loop time.
-    """
-
-    __slots__ = ("due", "handle", "seconds", "watch")
-
-    def __init__(self, watch: _Watch, seconds: float) -> None:
-        self.watch = watch
-        self.seconds = seconds
-        self.due = 0.0
-        #: the pending loop timer (None: disarmed, after firing or before the engine runs)
-        self.handle: asyncio.TimerHandle | None = None
-
-    def cancel(self) -> None:
-        if self.handle is not None:
-            self.handle.cancel()
-            self.handle = None
 
 
 class _Ticker:
@@ -206,7 +183,7 @@ class EventEngine:
         self._watches: dict[str, _Watch] = {}
         self._index: dict[str, list[_Watch]] = {}
         #: blackboard key → the deadlines that its messages push back
-        self._deadlines: dict[str, list[_Deadline]] = {}
+        self._deadlines: dict[str, list[Deadline]] = {}
         #: check rate → the ticker polling the callable events of that rate (while running)
         self._tickers: dict[float, _Ticker] = {}
         self._topics: dict[str, Topic] = {}
@@ -244,7 +221,7 @@ class EventEngine:
         watch = _Watch(event, actions, keys, arg_topics)
         self._watches[event.id] = watch
         if event.deadline is not None:
-            watch.deadline = _Deadline(watch, event.deadline.seconds)
+            watch.deadline = self._deadline(watch, event.deadline.seconds)
         for key in dict.fromkeys(keys.values()):
             if watch.deadline is not None:
                 self._deadlines.setdefault(key, []).append(watch.deadline)
@@ -349,8 +326,7 @@ class EventEngine:
                                               f"{self.owner}: callable events at {rate:g} Hz")
             self._tickers[rate].add(watch)
         if watch.deadline is not None:  # silent since the owner started watching
-            watch.deadline.due = self._clock() + watch.deadline.seconds
-            self._arm(watch.deadline, watch.deadline.seconds)
+            watch.deadline.push()
 
     def _subscribe(self, key: str) -> None:
         if self.node is None or key in self._subscriptions or key in self._unsubscribed:
@@ -377,9 +353,7 @@ class EventEngine:
             self._evaluate(watch, entry, now)
         if self._deadlines:  # push deadlines back: O(1), the timer is only armed if it is not
             for deadline in self._deadlines.get(key, ()):
-                deadline.due = now + deadline.seconds
-                if deadline.handle is None:
-                    self._arm(deadline, deadline.seconds)
+                deadline.push(now)
 
     def _evaluate(self, watch: _Watch, fed: Entry, now: float) -> None:
         runner = watch.runner
@@ -446,24 +420,24 @@ class EventEngine:
                 data[topic.name] = entry.msg
         return data
 
-    def _arm(self, deadline: _Deadline, delay: float) -> None:
-        """Start the timer of a deadline, due in ``delay`` seconds, while its event can fire."""
-        runner = deadline.watch.runner
-        if runner is not None and not runner.inert:
-            deadline.handle = asyncio.get_running_loop().call_later(delay, self._expired, deadline)
+    def _deadline(self, watch: _Watch, seconds: float) -> Deadline:
+        """The deadline of a deadline event: armed while the event can fire, each expiry counted
+        as an evaluation, firing the event when it passes."""
 
-    def _expired(self, deadline: _Deadline) -> None:
-        """The deadline timer: sleep again if messages pushed the deadline back, else fire."""
-        watch = deadline.watch
+        def active() -> bool:
+            return watch.runner is not None and not watch.runner.inert
+
+        def checked() -> None:
+            watch.stats.evaluations += 1
+
+        return Deadline(seconds, functools.partial(self._expired, watch), clock=self._clock,
+                        active=active, on_check=checked)
+
+    def _expired(self, watch: _Watch) -> None:
+        """The deadline of ``watch`` passed: fire it with the topic's last message, if still valid."""
         runner = watch.runner
-        deadline.handle = None
-        if runner is None or runner.inert:
-            return
-        watch.stats.evaluations += 1
+        assert runner is not None  # the deadline is active only while the runner is
         now = self._clock()
-        if now < deadline.due:
-            self._arm(deadline, deadline.due - now)
-            return
         data: dict[str, Any] = {}
         (name, key), = watch.keys.items()
         entry = self._board.get(key, now)
