@@ -36,9 +36,9 @@ class Deadline:
     seconds later before it fires. Without ``late`` (None) a late timer fires at once.
 
     Guaranteed: ``on_expiry`` runs at most once per silence, never while ``due`` is ahead, and
-    never after ``cancel()`` until the next ``push()``. Not guaranteed: how soon after ``due`` it runs (loop latency).
-    It may be made outside a loop; ``push`` and ``cancel`` run on the loop that runs its timer
-    (none of it is thread-safe).
+    never after ``cancel()`` until the next ``push()``. Not guaranteed: how soon after ``due``
+    it runs (loop latency). It may be made outside a loop; ``push`` and ``cancel`` run on the
+    loop that runs its timer (none of it is thread-safe).
     """
 
     __slots__ = ("_active", "_clock", "_late", "_on_check", "_on_expiry", "_when", "due",
