@@ -6,7 +6,8 @@ single writer and need no locks. Evaluation runs inline in ``feed``; triggered a
 of the engine's task group, so a slow action never delays evaluation. Deadline events
 (``topic.silent_for``) are forward-only deadlines on the loop (``aiosugar._core.deadline``), pushed
 by the topic's messages.
-Callable events are polled by one loop timer per check rate (``_Ticker``), not one task per event.
+Callable events are polled by one loop timer per check rate (``_Ticker``, on the tick grid of
+``aiosugar._core.ticks``), not one task per event.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from anyio.abc import TaskGroup
 from aiosugar._core.deadline import Deadline
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
+from aiosugar._core.ticks import Ticker
 from aiosugar._engine.action import Action, SystemAction
 from aiosugar._engine.blackboard import Blackboard, Entry
 from aiosugar._engine.events import Event
@@ -74,31 +76,29 @@ class _Watch:
 class _Ticker:
     """Polls the callable events of one engine that share a check rate, on one grid of loop time.
 
-    One loop timer re-armed per tick (a ``call_at`` chain) serves the whole group: a wake-up costs
-    ~70 µs of CPU, mostly in the kernel, so a timer per event multiplied it. Sync callables run
-    inline in the timer callback (no task, no generator). The grid is the multiples of the period in
-    loop time, so same-rate groups of other engines in the process wake with this one; it does not
-    drift, and after an overrun the missed ticks are skipped (logged at debug), not run as a burst. An
-    event whose ``async def`` callable still runs skips the tick; the others are not delayed by it.
-    Events that became inert (or whose engine stopped) leave the group; an empty group is disarmed.
+    One ``Ticker`` (a ``call_at`` chain) serves the whole group: one loop wake-up per tick for
+    every event of the rate, not one per event. Sync callables run inline in the timer callback
+    (no task, no generator). The grid is the multiples of the period in loop time, so same-rate
+    groups of other engines in the process wake with this one; it does not drift, and after an
+    overrun the missed ticks are skipped (logged at debug), not run as a burst. An event whose
+    ``async def`` callable still runs skips the tick; the others are not delayed by it. Events
+    that became inert (or whose engine stopped) leave the group; an empty group is disarmed.
     """
 
-    __slots__ = ("_handle", "_loop", "_name", "_poll", "_tick", "period", "watches")
+    __slots__ = ("_poll", "_ticker", "watches")
 
     def __init__(self, period: float, poll: Callable[[_Watch], None], name: str) -> None:
-        self.period = period
         self.watches: list[_Watch] = []
         self._poll = poll
-        self._name = name
-        self._loop = asyncio.get_running_loop()
-        self._handle: asyncio.TimerHandle | None = None
-        self._tick = 0
+        self._ticker = Ticker(period, self._fire, name, log)
+
+    @property
+    def period(self) -> float:
+        return self._ticker.period
 
     def add(self, watch: _Watch) -> None:
         self.watches.append(watch)
-        if self._handle is None:
-            self._tick = int(self._loop.time() / self.period) + 1
-            self._handle = self._loop.call_at(self._tick * self.period, self._fire)
+        self._ticker.start()
 
     def _fire(self) -> None:
         try:
@@ -111,23 +111,12 @@ class _Ticker:
                 else:
                     self._poll(watch)
         finally:  # an error (the loop's handler logs it) must not end the group's polling
-            self._rearm()
-
-    def _rearm(self) -> None:
-        if not self.watches:
-            self._handle = None
-            return
-        behind = int(self._loop.time() / self.period)
-        if behind > self._tick:
-            log.debug("%s overran: %d tick(s) skipped", self._name, behind - self._tick)
-        self._tick = max(self._tick, behind) + 1
-        self._handle = self._loop.call_at(self._tick * self.period, self._fire)
+            if not self.watches:
+                self._ticker.stop()
 
     def stop(self) -> list[asyncio.Task[None]]:
         """Disarm and cancel the running evaluations; returns them, to be awaited."""
-        if self._handle is not None:
-            self._handle.cancel()
-            self._handle = None
+        self._ticker.stop()
         running = []
         for watch in self.watches:
             task = watch.polling

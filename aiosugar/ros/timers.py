@@ -1,4 +1,5 @@
-"""Periodic callbacks as loop tasks (no ROS timer, no executor thread involved)."""
+"""Periodic callbacks as loop tasks (no ROS timer, no executor thread involved), on the tick grid
+of ``aiosugar._core.ticks``."""
 
 from __future__ import annotations
 
@@ -7,28 +8,17 @@ import inspect
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 
+from .._core import ticks as _grid
 from .._core.checks import is_positive_finite
 from .abc import Timer
 
 log = logging.getLogger("aiosugar.ros")
 
 
-async def ticks(period: float, name: str = "timer") -> AsyncIterator[int]:
-    """Yield the tick number every ``period`` seconds of monotonic loop time, on a fixed grid.
-
-    The grid does not drift; when the consumer overruns, the missed ticks are skipped (logged at
-    debug) rather than delivered as a burst. Works under any asyncio-based loop (anyio included).
-    """
-    loop = asyncio.get_running_loop()
-    start = loop.time()
-    tick = 1
-    while True:
-        await asyncio.sleep(max(0.0, start + tick * period - loop.time()))
-        yield tick
-        behind = int((loop.time() - start) / period)
-        if behind > tick:
-            log.debug("%s overran: %d tick(s) skipped", name, behind - tick)
-        tick = max(tick, behind) + 1
+def ticks(period: float, name: str = "timer") -> AsyncIterator[int]:
+    """Yield the tick number every ``period`` seconds of monotonic loop time, on a fixed grid
+    from now (``aiosugar._core.ticks.ticks``; skipped ticks logged at debug on ``aiosugar.ros``)."""
+    return _grid.ticks(period, name, log)
 
 
 class LoopTimer(Timer):
