@@ -15,7 +15,12 @@ class UnknownTypeError(BridgeError, ValueError):
     """A message, service or action type name that resolves to no installed interface."""
 
 
-class ServiceUnavailableError(BridgeError, TimeoutError):
+class GraphTimeoutError(BridgeError, TimeoutError):
+    """A state of the ROS graph that was waited for (``aiosugar.ros.graph``) did not come
+    before the deadline."""
+
+
+class ServiceUnavailableError(GraphTimeoutError):
     """No server answered for a service or action name before the deadline."""
 
 

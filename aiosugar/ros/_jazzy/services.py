@@ -14,22 +14,15 @@ from rclpy.service import Service
 
 from ..abc import ServiceHandler
 from ..errors import CallTimeoutError, ServerLostError, ServiceUnavailableError
+from ..graph import GraphPoll, wait_for_graph
 from .futures import adopt
 from .inbox import Inbox
 
 log = logging.getLogger("aiosugar.ros")
 
-# Jazzy's rclpy exposes no graph-change event to Python, so finding a server is the one place the
-# bridge polls: with a backoff from 5 ms to 100 ms, bounded by the caller's deadline.
-_GRAPH_POLL_FIRST_S = 0.005
-_GRAPH_POLL_MAX_S = 0.1
-
-
-#: while an answer is pending, every this many seconds the graph is checked for the servers that
-#: had the request (the graph is polled for the same reason: no graph event in Jazzy's rclpy)
-_LOST_PROBE_S = 0.5
-#: an answer pending this long has its servers noted (a quick answer costs no graph query)
-_NOTE_SERVERS_S = 0.05
+#: while an answer is pending: its servers are noted after 50 ms (a quick answer costs no graph
+#: query), then the graph is asked every 500 ms whether they are gone
+_DEPARTURE = GraphPoll(first=0.05, longest=0.5, growth=10.0, at_once=False)
 
 
 class Servers:
@@ -68,33 +61,16 @@ async def answer(future: asyncio.Future[Any], servers: Servers, timeout: float |
                  lost: Callable[[], Exception], late: Callable[[], Exception]) -> Any:
     """``future``'s result; ``late()`` raised after ``timeout`` s, ``lost()`` once ``servers``
     are gone. ``future`` is left pending on either error (the caller withdraws it)."""
-    loop = asyncio.get_running_loop()
-    deadline = None if timeout is None else loop.time() + timeout
-    step = _NOTE_SERVERS_S
-    while True:
-        if deadline is not None:
-            step = min(step, max(0.0, deadline - loop.time()))
-        done, _ = await asyncio.wait({future}, timeout=step)
-        if done:
-            return future.result()
-        if deadline is not None and loop.time() >= deadline:
-            raise late()
-        if servers.gone():
-            raise lost()
-        step = _LOST_PROBE_S
+    if await wait_for_graph(servers.gone, timeout, "the servers leaving", poll=_DEPARTURE,
+                            unless=future, error=late):
+        raise lost()
+    return future.result()
 
 
 async def wait_for_server(is_ready: Callable[[], bool], what: str, timeout: float | None) -> None:
     """Return once ``is_ready()``; raise :class:`ServiceUnavailableError` after ``timeout``."""
-    loop = asyncio.get_running_loop()
-    deadline = None if timeout is None else loop.time() + timeout
-    delay = _GRAPH_POLL_FIRST_S
-    while not is_ready():
-        if deadline is not None and loop.time() >= deadline:
-            raise ServiceUnavailableError(f"{what} is not available (waited {timeout} s)")
-        wait = delay if deadline is None else min(delay, max(0.0, deadline - loop.time()))
-        await asyncio.sleep(wait)
-        delay = min(delay * 2, _GRAPH_POLL_MAX_S)
+    await wait_for_graph(is_ready, timeout, what, error=lambda: ServiceUnavailableError(
+        f"{what} is not available (waited {timeout} s)"))
 
 
 async def call(node: Node, client: Client, request: Any, inbox: Inbox, timeout: float | None) -> Any:
