@@ -13,36 +13,17 @@ import pytest
 
 from aiosugar._core.deadline import Deadline
 
-
-class Shifted:
-    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
-        self._time = loop.time
-        self.offset = 0.0
-
-    def __call__(self) -> float:
-        return self._time() + self.offset
-
-    def advance(self, seconds: float) -> None:
-        self.offset += seconds
+from .test_deadlines import ShiftedClock, timers_due
 
 
 @pytest.fixture
-async def shifted(monkeypatch: pytest.MonkeyPatch) -> Shifted:
-    loop = asyncio.get_running_loop()
-    clock = Shifted(loop)
-    monkeypatch.setattr(loop, "time", clock)
+async def shifted(monkeypatch: pytest.MonkeyPatch) -> ShiftedClock:
+    clock = ShiftedClock(asyncio.get_running_loop())
+    monkeypatch.setattr(asyncio.get_running_loop(), "time", clock)
     return clock
 
 
-async def timers_due() -> None:
-    """Return once the loop has run every timer due by now."""
-    loop = asyncio.get_running_loop()
-    done = loop.create_future()
-    loop.call_at(loop.time(), done.set_result, None)
-    await done
-
-
-async def test_fires_once_per_silence_and_rearms_on_the_next_push(shifted: Shifted) -> None:
+async def test_fires_once_per_silence_and_rearms_on_the_next_push(shifted: ShiftedClock) -> None:
     fired: list[float] = []
     deadline = Deadline(2.0, lambda: fired.append(shifted()))
     assert not deadline.armed
@@ -65,7 +46,7 @@ async def test_fires_once_per_silence_and_rearms_on_the_next_push(shifted: Shift
     assert len(fired) == 2
 
 
-async def test_pushes_move_due_forward_without_touching_the_timer(shifted: Shifted) -> None:
+async def test_pushes_move_due_forward_without_touching_the_timer(shifted: ShiftedClock) -> None:
     checks: list[None] = []
     deadline = Deadline(2.0, lambda: None, on_check=lambda: checks.append(None))
     deadline.push()
@@ -81,7 +62,7 @@ async def test_pushes_move_due_forward_without_touching_the_timer(shifted: Shift
     assert armed.cancelled() and deadline.handle is None
 
 
-async def test_push_with_a_time_and_a_custom_clock(shifted: Shifted) -> None:
+async def test_push_with_a_time_and_a_custom_clock(shifted: ShiftedClock) -> None:
     fired: list[None] = []
     deadline = Deadline(1.0, lambda: fired.append(None), clock=shifted)
     deadline.push(shifted() - 0.5)  # arrived half a second ago
@@ -91,7 +72,7 @@ async def test_push_with_a_time_and_a_custom_clock(shifted: Shifted) -> None:
     assert fired == [None]
 
 
-async def test_cancel_stops_it_until_the_next_push(shifted: Shifted) -> None:
+async def test_cancel_stops_it_until_the_next_push(shifted: ShiftedClock) -> None:
     fired: list[None] = []
     deadline = Deadline(1.0, lambda: fired.append(None))
     deadline.push()
@@ -105,7 +86,7 @@ async def test_cancel_stops_it_until_the_next_push(shifted: Shifted) -> None:
     assert fired == [None]
 
 
-async def test_inactive_it_neither_arms_nor_fires(shifted: Shifted) -> None:
+async def test_inactive_it_neither_arms_nor_fires(shifted: ShiftedClock) -> None:
     active = True
     fired: list[None] = []
     checks: list[None] = []
