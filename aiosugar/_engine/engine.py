@@ -4,10 +4,9 @@ One engine per owner (the Monitor, each component). It is driven by one loop: me
 the loop (the bridge's hand-off calls ``feed``), so the blackboard and every event's state have a
 single writer and need no locks. Evaluation runs inline in ``feed``; triggered actions run as tasks
 of the engine's task group, so a slow action never delays evaluation. Deadline events
-(``topic.silent_for``) are forward-only deadlines on the loop (``aiosugar._core.deadline``), pushed
-by the topic's messages.
-Callable events are polled by one loop timer per check rate (``_Ticker``, on the tick grid of
-``aiosugar._core.ticks``), not one task per event.
+(``topic.silent_for``) are forward-only deadlines on the loop (``aiosugar._core.deadline``),
+pushed by the topic's messages. Callable events are polled by one loop timer per check rate
+(``_Ticker``, on the tick grid of ``aiosugar._core.ticks``), not one task per event.
 """
 
 from __future__ import annotations
