@@ -8,7 +8,8 @@ aiosugar (``RuntimeError``, ``TimeoutError``, ``ValueError``, ``LookupError``), 
     ├── BridgeError                  the rclpy bridge (aiosugar.ros.errors)
     │   ├── BridgeClosedError        + RuntimeError: the bridge is not running
     │   ├── UnknownTypeError         + ValueError: no installed interface of that name
-    │   ├── ServiceUnavailableError  + TimeoutError: no server before the deadline
+    │   ├── GraphTimeoutError        + TimeoutError: the ROS graph did not reach a state in time
+    │   │   └── ServiceUnavailableError  no server before the deadline
     │   ├── CallTimeoutError         + TimeoutError: no response before the deadline
     │   ├── ServerLostError          every server that had the request left the graph
     │   │   └── GoalLostError        the server of an accepted goal left the graph
@@ -45,6 +46,7 @@ from .ros.errors import (
     GoalFailedError,
     GoalLostError,
     GoalRejectedError,
+    GraphTimeoutError,
     ServerLostError,
     ServiceUnavailableError,
     UnknownTypeError,
@@ -61,6 +63,7 @@ __all__ = [
     "GoalFailedError",
     "GoalLostError",
     "GoalRejectedError",
+    "GraphTimeoutError",
     "MissingTriggerData",
     "NameConflictError",
     "ProcessExitedError",

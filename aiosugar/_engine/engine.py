@@ -4,8 +4,9 @@ One engine per owner (the Monitor, each component). It is driven by one loop: me
 the loop (the bridge's hand-off calls ``feed``), so the blackboard and every event's state have a
 single writer and need no locks. Evaluation runs inline in ``feed``; triggered actions run as tasks
 of the engine's task group, so a slow action never delays evaluation. Deadline events
-(``topic.silent_for``) are timers on the loop (``_Deadline``), pushed back by the topic's messages.
-Callable events are polled by one loop timer per check rate (``_Ticker``), not one task per event.
+(``topic.silent_for``) are forward-only deadlines on the loop (``aiosugar._core.deadline``),
+pushed by the topic's messages. Callable events are polled by one loop timer per check rate
+(``_Ticker``, on the tick grid of ``aiosugar._core.ticks``), not one task per event.
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ from typing import Any
 import anyio
 from anyio.abc import TaskGroup
 
+from aiosugar._core.deadline import Deadline
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
+from aiosugar._core.ticks import Ticker
 from aiosugar._engine.action import Action, SystemAction
 from aiosugar._engine.blackboard import Blackboard, Entry
 from aiosugar._engine.events import Event
@@ -61,67 +64,40 @@ class _Watch:
         self.last_msg: Any = None
         self.stats = EventStats()
         self.runner: EventRunner | None = None
-        #: the timer of a deadline event (``topic.silent_for``), None for other events
-        self.deadline: _Deadline | None = None
+        #: the deadline of a deadline event (``topic.silent_for``), None for other events
+        self.deadline: Deadline | None = None
         #: the running evaluation of an ``async def`` callable (the event skips ticks meanwhile)
         self.polling: asyncio.Task[None] | None = None
         #: ticks skipped by the running evaluation, logged when it ends
         self.skipped = 0
 
 
-class _Deadline:
-    """The timer of one deadline event in one engine: due ``seconds`` after the last message.
-
-    A message only moves ``due`` (O(1): no timer is cancelled or created per message). The loop
-    timer, armed for the first deadline, checks ``due`` when it expires: still ahead (messages
-    came meanwhile) → it sleeps again until then, so a topic that keeps publishing costs at most
-    one wake-up per ``seconds``; reached → the event fires and the timer is not re-armed until the
-    next message. ``due`` is in the engine's clock; the timer sleeps the difference in loop time.
-    """
-
-    __slots__ = ("due", "handle", "seconds", "watch")
-
-    def __init__(self, watch: _Watch, seconds: float) -> None:
-        self.watch = watch
-        self.seconds = seconds
-        self.due = 0.0
-        #: the pending loop timer (None: disarmed, after firing or before the engine runs)
-        self.handle: asyncio.TimerHandle | None = None
-
-    def cancel(self) -> None:
-        if self.handle is not None:
-            self.handle.cancel()
-            self.handle = None
-
-
 class _Ticker:
     """Polls the callable events of one engine that share a check rate, on one grid of loop time.
 
-    One loop timer re-armed per tick (a ``call_at`` chain) serves the whole group, so the process
-    pays one wake-up per tick and rate, however many events share it. Sync callables run
-    inline in the timer callback (no task, no generator). The grid is the multiples of the period in
-    loop time, so same-rate groups of other engines in the process wake with this one; it does not
-    drift, and after an overrun the missed ticks are skipped (logged at debug), not run as a burst. An
-    event whose ``async def`` callable still runs skips the tick; the others are not delayed by it.
-    Events that became inert (or whose engine stopped) leave the group; an empty group is disarmed.
+    One ``Ticker`` (a ``call_at`` chain) serves the whole group: one loop wake-up per tick for
+    every event of the rate, not one per event. Sync callables run inline in the timer callback
+    (no task, no generator). The grid is the multiples of the period in loop time, so same-rate
+    groups of other engines in the process wake with this one; it does not drift, and after an
+    overrun the missed ticks are skipped (logged at debug), not run as a burst. An event whose
+    ``async def`` callable still runs skips the tick; the others are not delayed by it. Events
+    that became inert (or whose engine stopped) leave the group; an empty group is disarmed.
     """
 
-    __slots__ = ("_handle", "_loop", "_name", "_poll", "_tick", "period", "watches")
+    __slots__ = ("_poll", "_ticker", "watches")
 
     def __init__(self, period: float, poll: Callable[[_Watch], None], name: str) -> None:
-        self.period = period
         self.watches: list[_Watch] = []
         self._poll = poll
-        self._name = name
-        self._loop = asyncio.get_running_loop()
-        self._handle: asyncio.TimerHandle | None = None
-        self._tick = 0
+        self._ticker = Ticker(period, self._fire, name, log)
+
+    @property
+    def period(self) -> float:
+        return self._ticker.period
 
     def add(self, watch: _Watch) -> None:
         self.watches.append(watch)
-        if self._handle is None:
-            self._tick = int(self._loop.time() / self.period) + 1
-            self._handle = self._loop.call_at(self._tick * self.period, self._fire)
+        self._ticker.start()
 
     def _fire(self) -> None:
         try:
@@ -134,23 +110,12 @@ class _Ticker:
                 else:
                     self._poll(watch)
         finally:  # an error (the loop's handler logs it) must not end the group's polling
-            self._rearm()
-
-    def _rearm(self) -> None:
-        if not self.watches:
-            self._handle = None
-            return
-        behind = int(self._loop.time() / self.period)
-        if behind > self._tick:
-            log.debug("%s overran: %d tick(s) skipped", self._name, behind - self._tick)
-        self._tick = max(self._tick, behind) + 1
-        self._handle = self._loop.call_at(self._tick * self.period, self._fire)
+            if not self.watches:
+                self._ticker.stop()
 
     def stop(self) -> list[asyncio.Task[None]]:
         """Disarm and cancel the running evaluations; returns them, to be awaited."""
-        if self._handle is not None:
-            self._handle.cancel()
-            self._handle = None
+        self._ticker.stop()
         running = []
         for watch in self.watches:
             task = watch.polling
@@ -206,7 +171,7 @@ class EventEngine:
         self._watches: dict[str, _Watch] = {}
         self._index: dict[str, list[_Watch]] = {}
         #: blackboard key → the deadlines that its messages push back
-        self._deadlines: dict[str, list[_Deadline]] = {}
+        self._deadlines: dict[str, list[Deadline]] = {}
         #: check rate → the ticker polling the callable events of that rate (while running)
         self._tickers: dict[float, _Ticker] = {}
         self._topics: dict[str, Topic] = {}
@@ -244,7 +209,7 @@ class EventEngine:
         watch = _Watch(event, actions, keys, arg_topics)
         self._watches[event.id] = watch
         if event.deadline is not None:
-            watch.deadline = _Deadline(watch, event.deadline.seconds)
+            watch.deadline = self._deadline(watch, event.deadline.seconds)
         for key in dict.fromkeys(keys.values()):
             if watch.deadline is not None:
                 self._deadlines.setdefault(key, []).append(watch.deadline)
@@ -349,8 +314,7 @@ class EventEngine:
                                               f"{self.owner}: callable events at {rate:g} Hz")
             self._tickers[rate].add(watch)
         if watch.deadline is not None:  # silent since the owner started watching
-            watch.deadline.due = self._clock() + watch.deadline.seconds
-            self._arm(watch.deadline, watch.deadline.seconds)
+            watch.deadline.push()
 
     def _subscribe(self, key: str) -> None:
         if self.node is None or key in self._subscriptions or key in self._unsubscribed:
@@ -377,9 +341,7 @@ class EventEngine:
             self._evaluate(watch, entry, now)
         if self._deadlines:  # push deadlines back: O(1), the timer is only armed if it is not
             for deadline in self._deadlines.get(key, ()):
-                deadline.due = now + deadline.seconds
-                if deadline.handle is None:
-                    self._arm(deadline, deadline.seconds)
+                deadline.push(now)
 
     def _evaluate(self, watch: _Watch, fed: Entry, now: float) -> None:
         runner = watch.runner
@@ -446,24 +408,24 @@ class EventEngine:
                 data[topic.name] = entry.msg
         return data
 
-    def _arm(self, deadline: _Deadline, delay: float) -> None:
-        """Start the timer of a deadline, due in ``delay`` seconds, while its event can fire."""
-        runner = deadline.watch.runner
-        if runner is not None and not runner.inert:
-            deadline.handle = asyncio.get_running_loop().call_later(delay, self._expired, deadline)
+    def _deadline(self, watch: _Watch, seconds: float) -> Deadline:
+        """The deadline of a deadline event: armed while the event can fire, each expiry counted
+        as an evaluation, firing the event when it passes."""
 
-    def _expired(self, deadline: _Deadline) -> None:
-        """The deadline timer: sleep again if messages pushed the deadline back, else fire."""
-        watch = deadline.watch
+        def active() -> bool:
+            return watch.runner is not None and not watch.runner.inert
+
+        def checked() -> None:
+            watch.stats.evaluations += 1
+
+        return Deadline(seconds, functools.partial(self._expired, watch), clock=self._clock,
+                        active=active, on_check=checked)
+
+    def _expired(self, watch: _Watch) -> None:
+        """The deadline of ``watch`` passed: fire it with the topic's last message, if still valid."""
         runner = watch.runner
-        deadline.handle = None
-        if runner is None or runner.inert:
-            return
-        watch.stats.evaluations += 1
+        assert runner is not None  # the deadline is active only while the runner is
         now = self._clock()
-        if now < deadline.due:
-            self._arm(deadline, deadline.due - now)
-            return
         data: dict[str, Any] = {}
         (name, key), = watch.keys.items()
         entry = self._board.get(key, now)
