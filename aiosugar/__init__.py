@@ -10,32 +10,41 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-if TYPE_CHECKING:
-    from aiosugar import actions, ros
-    from aiosugar._component.component import BaseComponent
-    from aiosugar._component.config import ComponentConfig
-    from aiosugar._component.decorators import component_action, component_fallback
-    from aiosugar._component.fallbacks import ComponentFallbacks, Fallback
-    from aiosugar._core.signals import run
-    from aiosugar._engine.action import Action
-    from aiosugar._engine.conditions import Condition, MsgPath, SilentFor
-    from aiosugar._engine.engine import EventEngine
-    from aiosugar._engine.events import Event
-    from aiosugar._engine.outcomes import ActionOutcome, EventRun, EventStats, Trigger
-    from aiosugar._engine.topics import Topic
-    from aiosugar._launch.launcher import Launcher
-    from aiosugar._launch.monitor import Monitor
-    from aiosugar.errors import (
-        AiosugarError,
-        BringupError,
-        ComponentStateError,
-        EngineStoppedError,
-        MissingTriggerData,
-        NameConflictError,
-        ProcessExitedError,
-        RemoteActionError,
-    )
-    from aiosugar.ros import Bridge
+if TYPE_CHECKING:  # for type checkers: the same names as _EXPORTS (a test checks it)
+    from aiosugar import actions as actions
+    from aiosugar import errors as errors
+    from aiosugar import ros as ros
+    from aiosugar import routing as routing
+    from aiosugar import testing as testing
+    from aiosugar._component.component import BaseComponent as BaseComponent
+    from aiosugar._component.config import ComponentConfig as ComponentConfig
+    from aiosugar._component.decorators import component_action as component_action
+    from aiosugar._component.decorators import component_fallback as component_fallback
+    from aiosugar._component.fallbacks import ComponentFallbacks as ComponentFallbacks
+    from aiosugar._component.fallbacks import Fallback as Fallback
+    from aiosugar._core.signals import run as run
+    from aiosugar._engine.action import Action as Action
+    from aiosugar._engine.conditions import Condition as Condition
+    from aiosugar._engine.conditions import MsgPath as MsgPath
+    from aiosugar._engine.conditions import SilentFor as SilentFor
+    from aiosugar._engine.engine import EventEngine as EventEngine
+    from aiosugar._engine.events import Event as Event
+    from aiosugar._engine.outcomes import ActionOutcome as ActionOutcome
+    from aiosugar._engine.outcomes import EventRun as EventRun
+    from aiosugar._engine.outcomes import EventStats as EventStats
+    from aiosugar._engine.outcomes import Trigger as Trigger
+    from aiosugar._engine.topics import Topic as Topic
+    from aiosugar._launch.launcher import Launcher as Launcher
+    from aiosugar._launch.monitor import Monitor as Monitor
+    from aiosugar.errors import AiosugarError as AiosugarError
+    from aiosugar.errors import BringupError as BringupError
+    from aiosugar.errors import ComponentStateError as ComponentStateError
+    from aiosugar.errors import EngineStoppedError as EngineStoppedError
+    from aiosugar.errors import MissingTriggerData as MissingTriggerData
+    from aiosugar.errors import NameConflictError as NameConflictError
+    from aiosugar.errors import ProcessExitedError as ProcessExitedError
+    from aiosugar.errors import RemoteActionError as RemoteActionError
+    from aiosugar.ros import Bridge as Bridge
 
 #: public name -> the module that defines it (relative to this package)
 _EXPORTS = {
@@ -72,39 +81,9 @@ _EXPORTS = {
 #: public submodules
 _SUBMODULES = ("actions", "errors", "ros", "routing", "testing")
 
-__all__ = [
-    "Action",
-    "ActionOutcome",
-    "AiosugarError",
-    "BaseComponent",
-    "Bridge",
-    "BringupError",
-    "ComponentConfig",
-    "ComponentFallbacks",
-    "ComponentStateError",
-    "Condition",
-    "EngineStoppedError",
-    "Event",
-    "EventEngine",
-    "EventRun",
-    "EventStats",
-    "Fallback",
-    "Launcher",
-    "MissingTriggerData",
-    "Monitor",
-    "MsgPath",
-    "NameConflictError",
-    "ProcessExitedError",
-    "RemoteActionError",
-    "SilentFor",
-    "Topic",
-    "Trigger",
-    "actions",
-    "component_action",
-    "component_fallback",
-    "ros",
-    "run",
-]
+#: the public names: one list, the keys of ``_EXPORTS`` and the submodules (the imports above
+#: are for type checkers only; tests/test_public_names.py checks that they name the same things)
+__all__ = sorted([*_EXPORTS, *_SUBMODULES])
 __version__ = "0.1.0"
 
 

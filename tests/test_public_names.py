@@ -285,3 +285,20 @@ def test_documented_path_imports(path: str) -> None:
 
 def test_documented_paths_are_unique() -> None:
     assert len(DOCUMENTED) == len(set(DOCUMENTED))
+
+
+def test_the_package_keeps_one_list_of_its_names() -> None:
+    """``aiosugar/__init__.py`` names each public name once (``_EXPORTS``, ``_SUBMODULES``); its
+    ``TYPE_CHECKING`` imports, for type checkers, import exactly those names from where they live."""
+    import ast
+
+    import aiosugar
+
+    tree = ast.parse(Path(aiosugar.__file__).read_text())
+    checked = next(node for node in tree.body if isinstance(node, ast.If)
+                   and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING")
+    imported = {alias.asname or alias.name for node in checked.body
+                if isinstance(node, ast.ImportFrom) for alias in node.names}
+    assert imported == set(aiosugar.__all__)
+    for name, module in aiosugar._EXPORTS.items():
+        assert getattr(importlib.import_module(module, "aiosugar"), name) is getattr(aiosugar, name)
