@@ -17,6 +17,7 @@ aiosugar (``RuntimeError``, ``TimeoutError``, ``ValueError``, ``LookupError``), 
     ├── EngineStoppedError           + RuntimeError: the engine is not running
     ├── MissingTriggerData           + LookupError: a dynamic argument had no valid message
     ├── ComponentStateError          + RuntimeError: a method called in a state it does not run in
+    ├── ConfigError                  + ValueError, TypeError: a config value refused, by key path
     ├── RemoteActionError            + RuntimeError: an action failed in another process
     ├── ProcessExitedError           + RuntimeError: a component's process ended while needed
     └── BringupError                 + RuntimeError: the system could not be brought up
@@ -32,6 +33,7 @@ from ._core.exceptions import (
     AiosugarError,
     BringupError,
     ComponentStateError,
+    ConfigError,
     EngineStoppedError,
     MissingTriggerData,
     NameConflictError,
@@ -57,6 +59,7 @@ __all__ = [
     "BringupError",
     "CallTimeoutError",
     "ComponentStateError",
+    "ConfigError",
     "EngineStoppedError",
     "GoalFailedError",
     "GoalLostError",

@@ -15,6 +15,17 @@ class MissingTriggerData(AiosugarError, LookupError):
     """A dynamic argument's topic had no valid message in the trigger's data."""
 
 
+class ConfigError(AiosugarError, ValueError, TypeError):
+    """A configuration value refused: of another type than its field's, outside a ``Literal``, an
+    unknown key, or refused by an attrs validator. The message names every wrong value by its
+    key path (``limits.speed: expected float, got 'fast'``), and ``errors`` holds them as
+    ``(key path, reason)`` pairs; both ``except ValueError`` and ``except TypeError`` catch it."""
+
+    def __init__(self, message: str, errors: list[tuple[str, str]] | None = None) -> None:
+        super().__init__(message)
+        self.errors = errors if errors is not None else [("", message)]
+
+
 class ComponentStateError(AiosugarError, RuntimeError):
     """A component method was called in a lifecycle state it does not run in."""
 
