@@ -498,7 +498,8 @@ class BaseComponent:
 
     @component_action
     async def set_param(self, param_name: str, new_value: Any, keep_alive: bool = True) -> bool:
-        """Set one configuration field (validated); without ``keep_alive``: stop, set, start."""
+        """Set one configuration field (by name, or dotted for a nested one: ``limits.speed``),
+        typed and validated; without ``keep_alive``: stop, set, start."""
         return await self.set_params([param_name], [new_value], keep_alive)
 
     @component_action
@@ -508,12 +509,12 @@ class BaseComponent:
         if len(params_names) != len(new_values):
             raise ValueError(f"set_params: {len(params_names)} names but {len(new_values)} values")
         known = {field.name for field in attrs.fields(type(self.config))}
-        unknown = [name for name in params_names if name not in known]
+        unknown = [name for name in params_names if str(name).partition(".")[0] not in known]
         if unknown:
             raise ValueError(f"component '{self.node_name}' has no configuration field "
                              f"{bounded(', '.join(map(str, unknown)))} "
                              f"(fields: {', '.join(sorted(known))})")
-        config = attrs.evolve(self.config, **dict(zip(params_names, new_values, strict=True)))
+        config = self.config.updated(dict(zip(params_names, new_values, strict=True)))
         self.check_config(config)
         if keep_alive or self.lifecycle_state != "active":
             return await _applied(self._use_config(config))
@@ -577,15 +578,16 @@ class BaseComponent:
 
     @component_action
     async def reconfigure(self, new_config: Any, keep_alive: bool = False) -> bool:
-        """Use ``new_config``: a config of this component's class, a dict of its fields, or a
-        config file path (read now and on every configure). Without ``keep_alive`` the component
-        goes down to unconfigured and back to the state it was in (configure, then activate if
-        it was active); with it, the new values apply in place."""
+        """Use ``new_config``: a config of this component's class, a dict of its fields (typed and
+        validated as a file's values are), or a config file path (read now and on every
+        configure). Without ``keep_alive`` the component goes down to unconfigured and back to
+        the state it was in (configure, then activate if it was active); with it, the new values
+        apply in place."""
         if isinstance(new_config, str):
             config = self.config.updated_from_file(new_config, self.node_name)
             config_file: str | None = new_config
         elif isinstance(new_config, dict):
-            config, config_file = attrs.evolve(self.config, **new_config), None
+            config, config_file = self.config.updated(new_config), None
         elif isinstance(new_config, type(self.config)):
             config, config_file = new_config, None
         else:

@@ -1,21 +1,30 @@
 """A component's configuration as ROS parameters, so the standard parameter services (``ros2
 param get/set``) read and set it.
 
-Every field whose value is a bool, int, float or str is declared on the component's node. A set
-request is validated against the attrs class and the component (``check_config``; an invalid
-value is refused with the validator's message; so is a value of another type than the field's, a
-NaN, and a string longer than ``MAX_STRING_CHARS``), its values are stored in the config's own
-representation (``run_type`` ``"TIMED"`` is stored, and read back, as ``"timed"``), and it is
-applied to the component (``_use_config``: effective at once, reported to the launcher) before
-the request is answered, or, when the loop does not apply it within ``APPLY_WAIT_S``, logged and
-applied as soon as the loop runs. Changes made through the component (``set_param``,
-``reconfigure``, a configure that re-reads the config file) are written back.
+Declared on the component's node, from the values the configuration holds when the node is
+made: every field whose value is a bool, int, float or str (an enum: its member's value), every
+list or tuple of one of these types and every one-dimensional numeric numpy array (as a ROS
+array parameter), and, with their names dotted as ROS 2 does (``limits.speed``), the same fields
+of nested attrs configurations, at any depth. Not parameters: fields holding None, mappings,
+lists of configurations or of mixed types, arrays of more dimensions.
+
+A set request is validated as ``ComponentConfig.updated`` validates (the value built into the
+field's type: an integer array for a float list is taken, a string for a number is not), against
+the attrs validators and the component (``check_config``); an invalid value is refused with the
+reason, key path first; so is a value of another type than the parameter's, a NaN, and a string
+longer than ``MAX_STRING_CHARS``. Its values are stored in the config's own representation
+(``run_type`` ``"TIMED"`` is stored, and read back, as ``"timed"``), and it is applied to the
+component (``_use_config``: effective at once, reported to the launcher) before the request is
+answered, or, when the loop does not apply it within ``APPLY_WAIT_S``, logged and applied as soon
+as the loop runs. Changes made through the component (``set_param``, ``reconfigure``, a configure
+that re-reads the config file) are written back.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import enum
 import logging
 import math
 import threading
@@ -34,8 +43,56 @@ APPLY_WAIT_S = 2.0
 MAX_STRING_CHARS = 1 << 16
 
 
+class _NotAParameter:
+    """The marker of a value no ROS parameter holds."""
+
+
+_NOT_A_PARAMETER = _NotAParameter()
+
+
+def parameter_value(value: Any) -> Any:
+    """``value`` as a ROS parameter holds it, or ``_NOT_A_PARAMETER``."""
+    if isinstance(value, enum.Enum):
+        value = value.value
+    if isinstance(value, _SIMPLE):
+        return value
+    if type(value).__name__ == "ndarray" and type(value).__module__ == "numpy":
+        if value.ndim != 1 or value.dtype.kind not in "biuf":
+            return _NOT_A_PARAMETER
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        items = [item.value if isinstance(item, enum.Enum) else item for item in value]
+        for kind in (bool, int, float, str):
+            if all(type(item) is kind for item in items):
+                return items
+        if all(type(item) in (int, float) for item in items):
+            return [float(item) for item in items]
+    return _NOT_A_PARAMETER
+
+
+def parameter_values(config: Any, prefix: str = "") -> dict[str, Any]:
+    """Every field of ``config`` a ROS parameter holds, by dotted name (see the module docstring)."""
+    values: dict[str, Any] = {}
+    for field in attrs.fields(type(config)):
+        value = getattr(config, field.name)
+        if attrs.has(type(value)):
+            values.update(parameter_values(value, f"{prefix}{field.name}."))
+            continue
+        plain = parameter_value(value)
+        if plain is not _NOT_A_PARAMETER:
+            values[prefix + field.name] = plain
+    return values
+
+
 def _refusal(name: str, current: Any, value: Any) -> str | None:
-    """Why ``value`` cannot replace ``current`` in field ``name`` by its type alone, or None."""
+    """Why ``value`` cannot replace the parameter value ``current`` of ``name`` by its type alone,
+    or None."""
+    if isinstance(current, list):
+        if not isinstance(value, list):
+            return f"{name} takes an array, not a value of type {type(value).__name__}"
+        # an empty array has no item type: the field's own type decides (``updated``)
+        reasons = (_refusal(f"{name}[{index}]", current[0], item) for index, item in enumerate(value))
+        return next((reason for reason in reasons if reason is not None), None) if current else None
     kind = bool if isinstance(current, bool) else type(current)
     fits = ((isinstance(value, kind) and (kind is bool or not isinstance(value, bool)))
             or (kind is float and isinstance(value, int) and not isinstance(value, bool)))
@@ -57,17 +114,17 @@ class ConfigParameters:
         self._loop = asyncio.get_running_loop()
         self._loop_thread = threading.get_ident()
         self._syncing = False
-        self.names = [field.name for field in attrs.fields(type(component.config))
-                      if isinstance(getattr(component.config, field.name), _SIMPLE)]
-        for name in self.names:
-            self._parameters.declare(name, getattr(component.config, name))
+        declared = parameter_values(component.config)
+        self.names = list(declared)
+        for name, value in declared.items():
+            self._parameters.declare(name, value)
         self._parameters.on_set(normalise=self._normalise, check=self._check, stored=self._on_stored)
 
     def sync(self) -> None:
         """Write the configuration's current values to the parameters that differ."""
-        config = self._component.config
-        changed = {name: getattr(config, name) for name in self.names
-                   if self._parameters.get(name) != getattr(config, name)}
+        current = parameter_values(self._component.config)
+        changed = {name: current[name] for name in self.names
+                   if name in current and self._parameters.get(name) != current[name]}
         if changed:
             self._syncing = True  # these values come from the config: nothing to apply
             try:
@@ -87,7 +144,9 @@ class ConfigParameters:
         for name, value in values.items():
             if name in self.names:
                 with contextlib.suppress(TypeError, ValueError):
-                    normalised[name] = getattr(attrs.evolve(self._component.config, **{name: value}), name)
+                    plain = parameter_values(self._component.config.updated({name: value})).get(name)
+                    if plain is not None:
+                        normalised[name] = plain
         return normalised
 
     def _check(self, values: dict[str, Any]) -> str | None:
@@ -96,12 +155,13 @@ class ConfigParameters:
             return None
         changes = {name: value for name, value in values.items() if name in self.names}
         config = self._component.config
+        current = parameter_values(config)
         for name, value in changes.items():
-            reason = _refusal(name, getattr(config, name), value)
+            reason = _refusal(name, current[name], value) if name in current else None
             if reason is not None:
                 return reason
         try:
-            self._component.check_config(attrs.evolve(config, **changes))
+            self._component.check_config(config.updated(changes))
         except (TypeError, ValueError) as exc:
             return bounded(str(exc))
         return None
@@ -124,7 +184,7 @@ class ConfigParameters:
 
     def _apply(self, changes: dict[str, Any], applied: threading.Event | None = None) -> None:
         try:
-            config = attrs.evolve(self._component.config, **changes)
+            config = self._component.config.updated(changes)
             self._component.check_config(config)
         except (TypeError, ValueError) as exc:  # the config changed since the request was checked
             log.error("%s: parameters %s not applied: %s", self._component.node_name, bounded(repr(changes)),

@@ -19,7 +19,7 @@ from typing import Any
 import attrs
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method
+from aiosugar._component import execute_method, typed
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._engine.action import Action, SystemAction
 from aiosugar._engine.topics import Topic
@@ -130,9 +130,10 @@ def update_parameters(component: Any, params_names: list[str], new_values: list[
     _component_name(component, "update_parameters")
     if len(params_names) != len(new_values):
         raise ValueError(f"update_parameters: {len(params_names)} names but {len(new_values)} values")
-    attrs.evolve(component.config, **dict(zip(params_names, new_values, strict=True)))  # raises if invalid
+    component.config.updated(dict(zip(params_names, new_values, strict=True)))  # ConfigError if invalid
     return _component_method(component, "set_params", {"params_names": list(params_names),
-                                                       "new_values": list(new_values),
+                                                       "new_values": [typed.unstructure(value)
+                                                                      for value in new_values],
                                                        "keep_alive": keep_alive}, timeout)
 
 
@@ -141,8 +142,9 @@ def reconfigure(component: Any, new_config: Any, keep_alive: bool = False,
     """Give ``component`` a new configuration (an instance of its config class, or a config file
     path) through its ``reconfigure`` action; a wrong config type is refused now."""
     _component_name(component, "reconfigure")
-    if isinstance(new_config, type(component.config)):
-        new_config = attrs.asdict(new_config)
+    if isinstance(new_config, type(component.config)):  # as plain data: the component types it again
+        new_config = {name: value for name, value in new_config.to_plain().items()
+                      if attrs.fields_dict(type(new_config))[name].init}
     elif not isinstance(new_config, str):
         raise TypeError(f"reconfigure: expected a {type(component.config).__name__} or a file path, "
                         f"not {type(new_config).__name__}")

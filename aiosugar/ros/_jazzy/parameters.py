@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import array
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -30,7 +31,7 @@ class JazzyParameters(Parameters):
 
     def get(self, name: str) -> Any:
         try:
-            return self._rcl.get_parameter(name).value
+            return _plain(self._rcl.get_parameter(name).value)
         except ParameterNotDeclaredException:
             raise KeyError(name) from None
 
@@ -44,17 +45,17 @@ class JazzyParameters(Parameters):
                check: Callable[[dict[str, Any]], str | None],
                stored: Callable[[dict[str, Any]], None]) -> None:
         def pre_set(parameters: list[Parameter]) -> list[Parameter]:
-            requested = {p.name: p.value for p in parameters}
+            requested = {p.name: _plain(p.value) for p in parameters}
             values = normalise(requested)
             return [p if _same(values[p.name], p.value) else Parameter(p.name, value=values[p.name])
                     for p in parameters]
 
         def on_set(parameters: list[Parameter]) -> SetParametersResult:
-            reason = check({p.name: p.value for p in parameters})
+            reason = check({p.name: _plain(p.value) for p in parameters})
             return SetParametersResult(successful=reason is None, reason=reason or "")
 
         def post_set(parameters: list[Parameter]) -> None:
-            stored({p.name: p.value for p in parameters})
+            stored({p.name: _plain(p.value) for p in parameters})
 
         self._rcl.add_pre_set_parameters_callback(pre_set)
         self._rcl.add_on_set_parameters_callback(on_set)
@@ -63,3 +64,8 @@ class JazzyParameters(Parameters):
 
 def _same(a: Any, b: Any) -> bool:
     return type(a) is type(b) and a == b
+
+
+def _plain(value: Any) -> Any:
+    """A parameter's value with its arrays as lists (a request's arrive as ``array.array``)."""
+    return value.tolist() if isinstance(value, array.array) else value
