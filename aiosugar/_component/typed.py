@@ -97,7 +97,7 @@ def errors_of(exc: BaseException, path: str = "") -> list[tuple[str, str]]:
         return errors
     if isinstance(exc, ForbiddenExtraKeysError):
         known = ", ".join(field.name for field in attrs.fields(exc.cl))
-        return [(join(path, key), f"unknown key for {exc.cl.__name__} (its fields: {known})")
+        return [(join(path, key), f"no such field in {exc.cl.__name__} (its fields: {known})")
                 for key in sorted(exc.extra_fields)]
     if isinstance(exc, KeyError):
         return [(path, "required, missing")]
