@@ -315,3 +315,55 @@ async def test_file_values_reach_the_component_and_its_parameters_typed_wherever
         assert await launcher.execute(Action(planner.described)) == described(again)
         with pytest.raises(Exception, match=r"waypoints\[0\].x: expected float, got 'a'"):
             await launcher.execute(Action(planner.set_param, args=("waypoints", [{"x": "a"}])))
+
+
+class Opaque:
+    """A type no file builds (as a ROS message field would be)."""
+
+
+@attrs.define(kw_only=True)
+class ContainersConfig(ComponentConfig):
+    stops: dict[str, Waypoint] = attrs.Factory(dict)
+    pair: tuple[int, str] = (0, "")
+    labels: frozenset[str] = frozenset()
+    limits_by_name: dict[str, Limits | None] = attrs.Factory(dict)
+    handle: Opaque | None = None
+    anything: object = None
+
+
+@attrs.define(kw_only=True)
+class UntypedConfig(ComponentConfig):
+    untyped = attrs.field(default=0)  # no annotation: any value, as given
+
+
+def test_containers_of_configs_and_types_no_file_builds() -> None:
+    config = ContainersConfig().updated({
+        "stops": {"home": {"x": 1}}, "pair": [2, "b"], "labels": ["a", "a", "b"],
+        "limits_by_name": {"slow": {"speed": 0.5}, "none": None}, "anything": [1, "x"]})
+    assert config.stops == {"home": Waypoint(1.0)} and config.pair == (2, "b")
+    assert config.labels == frozenset({"a", "b"})
+    assert config.limits_by_name == {"slow": Limits(speed=0.5), "none": None}
+    assert config.anything == [1, "x"] and UntypedConfig().updated({"untyped": "u"}).untyped == "u"
+    handle = Opaque()
+    assert ContainersConfig().updated({"handle": handle}).handle is handle
+    for values, refusal in [
+            ({"stops": {"home": {"x": "a"}}}, "stops.home.x: expected float, got 'a'"),
+            ({"stops": {"my stop": 1}}, "stops['my stop']: expected a mapping of Waypoint's fields, got 1"),
+            ({"pair": [1]}, "pair: expected tuple[int, str] (2 items), got [1]"),
+            ({"pair": [1, 2]}, "pair[1]: expected str, got 2"),
+            ({"labels": "ab"}, "labels: expected frozenset[str] (a list), got 'ab'"),
+            ({"limits_by_name": {"x": {"speed": 30.0}}}, "limits_by_name.x.speed: 'speed' must be <= 10.0"),
+            ({"handle": "h"}, "handle: expected Opaque | None, got 'h'"),
+            ({"handle.x": 1}, "handle: is not a nested configuration")]:
+        with pytest.raises(ConfigError) as refused:
+            ContainersConfig().updated(values)
+        assert str(refused.value).startswith(refusal), str(refused.value)
+
+
+def test_a_config_class_whose_annotations_cannot_be_resolved_is_named() -> None:
+    @attrs.define(kw_only=True)
+    class Local(ComponentConfig):
+        nested: Undefined | None = None  # noqa: F821 (what the test is about)
+
+    with pytest.raises(TypeError, match=r"config class .*Local: its field types cannot be resolved"):
+        Local().updated({"nested": None})

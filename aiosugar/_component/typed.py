@@ -263,7 +263,8 @@ class _Converter(cattrs.Converter):
     """cattrs with aiosugar's rules (see the module docstring)."""
 
     def __init__(self) -> None:
-        super().__init__(forbid_extra_keys=True, prefer_attrib_converters=True, detailed_validation=True)
+        super().__init__(forbid_extra_keys=True, prefer_attrib_converters=True, detailed_validation=True,
+                         structure_fallback_factory=_instances_only)
         for kind, hook in ((bool, _structure_bool), (int, _structure_int), (float, _structure_float),
                            (str, _structure_str), (type(None), _structure_none)):
             self.register_structure_hook(kind, hook)
@@ -374,6 +375,17 @@ class _Converter(cattrs.Converter):
         _refuse(f"expected {type_name(kind)}, got {shown(value)}")
 
 
+def _instances_only(kind: Any) -> Callable[[Any, Any], Any]:
+    """The hook of a type these rules do not build (a ROS message, a class of the user's): an
+    instance passes as it is, anything else is refused."""
+    def hook(value: Any, _kind: Any) -> Any:
+        if isinstance(kind, type) and isinstance(value, kind):
+            return value
+        _refuse(f"expected {type_name(kind)} (an instance: it is not built from plain values), "
+                f"got {shown(value)}")
+    return hook
+
+
 def _is_container(kind: Any) -> bool:
     return attrs.has(get_origin(kind) or kind) or _is_list_type(kind) or _is_tuple_type(kind) \
         or _is_set_type(kind) or _is_mapping_type(kind) or _is_ndarray(kind)
@@ -467,6 +479,11 @@ def unstructure(value: Any) -> Any:
 
 
 def field_types(cls: type) -> dict[str, Any]:
-    """The resolved type of every field of the attrs class ``cls``."""
-    attrs.resolve_types(cls)
+    """The resolved type of every field of the attrs class ``cls``; ``TypeError`` when an
+    annotation names what its module does not define."""
+    try:
+        attrs.resolve_types(cls)
+    except NameError as exc:
+        raise TypeError(f"config class {cls.__qualname__}: its field types cannot be resolved ({exc}); "
+                        "define the types its annotations name at module level") from None
     return {field.name: field.type if field.type is not None else Any for field in attrs.fields(cls)}
