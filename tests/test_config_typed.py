@@ -367,3 +367,26 @@ def test_a_config_class_whose_annotations_cannot_be_resolved_is_named() -> None:
 
     with pytest.raises(TypeError, match=r"config class .*Local: its field types cannot be resolved"):
         Local().updated({"nested": None})
+
+
+@attrs.define(kw_only=True)
+class CheckedConfig(ComponentConfig):
+    ratio: float = attrs.field(default=0.5, validator=attrs.validators.instance_of(float))
+    #: checked against ratio: a validator that reads the instance
+    ceiling: float = attrs.field(default=1.0)
+
+    @ceiling.validator
+    def _above_ratio(self, attribute: attrs.Attribute, value: float) -> None:
+        if value < self.ratio:
+            raise ValueError(f"ceiling {value} is below ratio {self.ratio}")
+
+
+def test_validators_refuse_with_their_message_at_their_field() -> None:
+    assert CheckedConfig().updated({"ratio": 1}).ratio == 1.0  # built as a float, so instance_of holds
+    with pytest.raises(ConfigError, match=r"^ceiling: ceiling 0.1 is below ratio 0.5$"):
+        CheckedConfig().updated({"ceiling": 0.1})
+    with pytest.raises(ConfigError, match=r"^ceiling: ceiling 1.0 is below ratio 2.0$"):
+        CheckedConfig().updated({"ratio": 2.0})
+    config = CheckedConfig()
+    with pytest.raises(TypeError, match="'ratio' must be <class 'float'>"):  # assignment: attrs as ever
+        config.ratio = "x"

@@ -101,7 +101,7 @@ def errors_of(exc: BaseException, path: str = "") -> list[tuple[str, str]]:
                 for key in sorted(exc.extra_fields)]
     if isinstance(exc, KeyError):
         return [(path, "required, missing")]
-    return [(path, str(exc) or type(exc).__name__)]
+    return [(path, reason_of(exc))]
 
 
 def _joined(path: str, sub: str) -> str:
@@ -324,7 +324,7 @@ class _Converter(cattrs.Converter):
                 try:
                     typed[field.name] = self.structure(value[field.name], kinds[field.name])
                 except Exception:
-                    return [("", str(exc))]
+                    return [("", reason_of(exc))]
         return attributed(cls, typed, exc, convert=convert)
 
     def _structure_items(self, value: Any, kind: Any) -> Any:
@@ -436,15 +436,23 @@ def attributed(cls: type, values: Mapping[str, Any], exc: BaseException, *,
             try:
                 value = _convert(field, value, instance)
             except (TypeError, ValueError) as own:
-                return [(field.name, str(own))]
+                return [(field.name, reason_of(own))]
         object.__setattr__(instance, field.name, value)
     for field in fields:
         if field.validator is not None and hasattr(instance, field.name):
             try:
                 field.validator(instance, field, getattr(instance, field.name))
             except (TypeError, ValueError) as own:
-                return [(field.name, str(own))]
-    return [("", str(exc))]
+                return [(field.name, reason_of(own))]
+    return [("", reason_of(exc))]
+
+
+def reason_of(exc: BaseException) -> str:
+    """An exception's message: its first argument when that is text (attrs' ``instance_of``
+    raises with the attribute, the type and the value as further arguments), else ``str``."""
+    if len(exc.args) > 1 and isinstance(exc.args[0], str):
+        return exc.args[0]
+    return str(exc) or type(exc).__name__
 
 
 def _convert(field: attrs.Attribute, value: Any, instance: Any) -> Any:
