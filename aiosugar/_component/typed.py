@@ -9,7 +9,9 @@ arm's type goes to that arm first, then the first arm that takes it), ``Literal`
 a member's value or a member's name), and numpy arrays (``np.ndarray``, ``npt.NDArray[dtype]``:
 from a list, nested for more dimensions, of numbers; the dtype when one is declared). No value
 is coerced from another kind: ``"3"`` is not an int, ``1`` is not a bool, ``"a"`` is not a list.
-A field with an attrs converter receives the value as given, and its converter decides.
+A field with an attrs converter receives the value as given, and its converter decides; a field
+without an annotation, or annotated ``Any`` or ``object``, takes any value as given; a field of
+another type (a ROS message, a class of the user's) takes an instance of it, nothing else.
 
 Every refusal is one ``ConfigError`` naming each wrong value by its key path (``limits.speed``,
 ``waypoints[2].x``): ``limits.speed: expected float, got 'fast'``. attrs validators run as the
@@ -23,8 +25,8 @@ import functools
 import re
 import types
 import typing
-from collections.abc import Callable, Mapping
-from typing import Any, Literal, TypeVar, Union, get_args, get_origin
+from collections.abc import Callable, Mapping, MutableMapping, MutableSequence, MutableSet, Sequence, Set
+from typing import Any, Literal, Union, get_args, get_origin
 
 import attrs
 import cattrs
@@ -33,8 +35,6 @@ import cattrs.gen
 from cattrs.errors import ClassValidationError, ForbiddenExtraKeysError, IterableValidationError
 
 from aiosugar._core.exceptions import ConfigError
-
-T = TypeVar("T")
 
 #: the longest rendering of a refused value in a message
 _SHOWN_CHARS = 80
@@ -241,12 +241,10 @@ def _is_sequence_value(value: Any) -> bool:
 
 
 def _is_list_type(kind: Any) -> bool:
-    from collections.abc import MutableSequence, Sequence
     return (get_origin(kind) or kind) in (list, Sequence, MutableSequence)
 
 
 def _is_set_type(kind: Any) -> bool:
-    from collections.abc import MutableSet, Set
     return (get_origin(kind) or kind) in (set, frozenset, Set, MutableSet)
 
 
@@ -255,7 +253,6 @@ def _is_tuple_type(kind: Any) -> bool:
 
 
 def _is_mapping_type(kind: Any) -> bool:
-    from collections.abc import MutableMapping
     return (get_origin(kind) or kind) in (dict, Mapping, MutableMapping)
 
 
@@ -292,8 +289,10 @@ class _Converter(cattrs.Converter):
                                                   _cattrs_prefer_attrib_converters=True,
                                                   _cattrs_detailed_validation=True)
 
+        own = get_origin(cls) or cls  # a generic attrs class's instances are of its origin
+
         def hook(value: Any, kind: Any) -> Any:
-            if isinstance(value, cls):
+            if isinstance(value, own):
                 return value
             if not isinstance(value, Mapping):
                 _refuse(f"expected a mapping of {cls.__name__}'s fields, got {shown(value)}")
