@@ -233,8 +233,8 @@ def test_parameters_are_the_simple_values_by_dotted_name() -> None:
 class Planner(BaseComponent):
     """Reports its configuration (importable by a component process: module level)."""
 
-    def __init__(self, config_file: str | None = None) -> None:
-        super().__init__("planner", config=PlannerConfig(), config_file=config_file)
+    def __init__(self, config_file: str | None = None, config: PlannerConfig | None = None) -> None:
+        super().__init__("planner", config=config or PlannerConfig(), config_file=config_file)
 
     @component_action
     def described(self) -> list[str]:
@@ -390,3 +390,40 @@ def test_validators_refuse_with_their_message_at_their_field() -> None:
     config = CheckedConfig()
     with pytest.raises(TypeError, match="'ratio' must be <class 'float'>"):  # assignment: attrs as ever
         config.ratio = "x"
+
+
+@pytest.mark.slow
+async def test_typed_values_set_at_run_time_survive_a_respawn(ros, tmp_path: Path) -> None:
+    import asyncio
+    import os
+    import signal
+
+    from aiosugar.errors import ServerLostError
+
+    from .waiting import until
+
+    params = RosParameters(ros, "planner")
+    # the file's values, read once (a component with a config file reads it again on every configure)
+    planner = Planner(config=PlannerConfig.from_file(write(tmp_path / "planner.yaml", PLANNER), "planner"))
+    launcher = Launcher()
+    launcher.add_pkg([planner], multiprocessing=True)
+    launcher.on_process_fail(backoff=0.1)
+    async with launcher:
+        assert await params.set("limits.speed", 6.0) == (True, "")  # a nested field, by its dotted name
+        gains = actions.update_parameter(planner, "gains", np.array([7.0, 8.0]))  # travels as a list
+        assert await launcher.execute(gains) is True
+        changed = attrs.evolve(EXPECTED, limits=Limits(speed=6.0), gains=np.array([7.0, 8.0]))
+        assert await launcher.execute(Action(planner.described)) == described(changed)
+        old = launcher._processes["planner"]
+        os.kill(old.pid, signal.SIGKILL)
+        await old.exited()
+        await until(lambda: launcher._processes["planner"] is not old
+                    and launcher._processes["planner"].lifecycle_state == "active", 20, "ACTIVE again")
+        assert await launcher.execute(Action(planner.described)) == described(changed)
+        for _ in range(20):  # the client may still know the dead process's server for a while
+            try:
+                values = await params.get(["limits.speed", "gains"])
+                break
+            except ServerLostError:
+                await asyncio.sleep(0.5)
+        assert values == {"limits.speed": 6.0, "gains": [7.0, 8.0]}
