@@ -148,6 +148,7 @@ def test_a_mapping_for_a_nested_config_updates_the_fields_it_names() -> None:
     assert base.updated({"limits": {"speed": 4}}).limits == Limits(speed=4.0, accel=3.0)
     assert base.updated({"limits.accel": 1}).limits == Limits(speed=2.0, accel=1.0)
     assert base.updated({"limits": Limits()}).limits == Limits()  # an instance replaces
+    assert base.updated({"limits": Limits(speed=5.0), "limits.accel": 1.0}).limits == Limits(5.0, 1.0)
     assert base.updated({"backup": {"accel": 2.0}}).backup == Limits(accel=2.0)  # None: built whole
     assert base.limits == Limits(speed=2.0, accel=3.0)  # a copy; the original is unchanged
 

@@ -167,6 +167,9 @@ def _nested_updates(updates: list[tuple[str, Any]], current: Any, kind: Any,
             merged[rest] = value
         elif isinstance(value, Mapping):
             merged.update(value)
+        elif isinstance(value, type(current)):  # an instance: every field it has
+            merged.update({field.name: getattr(value, field.name)
+                           for field in attrs.fields(type(value)) if field.init})
         else:
             reason = f"expected a mapping of {type(current).__name__}'s fields, got {typed.shown(value)}"
             raise ConfigError(f"{where}: {reason}", [(where, reason)])

@@ -436,6 +436,8 @@ def attributed(cls: type, values: Mapping[str, Any], exc: BaseException, *,
                 value = _convert(field, value, instance)
             except (TypeError, ValueError) as own:
                 return [(field.name, reason_of(own))]
+            except Exception:  # it needs what the constructor would have set: not this field's alone
+                return [("", reason_of(exc))]
         object.__setattr__(instance, field.name, value)
     for field in fields:
         if field.validator is not None and hasattr(instance, field.name):
@@ -443,6 +445,8 @@ def attributed(cls: type, values: Mapping[str, Any], exc: BaseException, *,
                 field.validator(instance, field, getattr(instance, field.name))
             except (TypeError, ValueError) as own:
                 return [(field.name, reason_of(own))]
+            except Exception:  # as above
+                return [("", reason_of(exc))]
     return [("", reason_of(exc))]
 
 
