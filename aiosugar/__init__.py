@@ -39,6 +39,7 @@ if TYPE_CHECKING:  # for type checkers: the same names as _EXPORTS (a test check
     from aiosugar.errors import AiosugarError as AiosugarError
     from aiosugar.errors import BringupError as BringupError
     from aiosugar.errors import ComponentStateError as ComponentStateError
+    from aiosugar.errors import ConfigError as ConfigError
     from aiosugar.errors import EngineStoppedError as EngineStoppedError
     from aiosugar.errors import MissingTriggerData as MissingTriggerData
     from aiosugar.errors import NameConflictError as NameConflictError
@@ -56,6 +57,7 @@ _EXPORTS = {
     "Bridge": ".ros",
     "ComponentConfig": "._component.config",
     "ComponentStateError": ".errors",
+    "ConfigError": ".errors",
     "ComponentFallbacks": "._component.fallbacks",
     "Condition": "._engine.conditions",
     "EngineStoppedError": ".errors",
