@@ -14,7 +14,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import functools
-import inspect
 import logging
 import re
 from collections.abc import AsyncIterator, Callable, Iterable
@@ -31,6 +30,7 @@ from aiosugar._component.fallbacks import ComponentFallbacks, FallbackRunner, Fa
 from aiosugar._component.parameters import ConfigParameters
 from aiosugar._component.relay import BridgeInbox, is_bridge_event
 from aiosugar._component.status import Status, StatusPublisher
+from aiosugar._core.callables import call_work
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import bounded
@@ -330,16 +330,13 @@ class BaseComponent:
         return await self._user("custom_on_shutdown")
 
     async def _user(self, name: str) -> Any:
-        """Run the user method ``name`` (no arguments): ``async def`` awaited on the loop, ``def``
-        in a worker thread (a sync method that returns an awaitable has it awaited on the loop).
-        A method not overridden costs nothing. On cancellation a sync method's thread is
-        abandoned: it finishes on its own."""
+        """Run the user method ``name`` (no arguments) by the rule for work (``call_work``:
+        ``async def`` on the loop, ``def`` in a worker thread). A method not overridden costs
+        nothing."""
         method = getattr(self, name)
         if getattr(type(self), name) is getattr(BaseComponent, name):
             return None
-        if inspect.iscoroutinefunction(method):
-            return await method()
-        return await _maybe_await(await anyio.to_thread.run_sync(method, abandon_on_cancel=True))
+        return await call_work(method)
 
     async def _stop_running(self) -> None:
         await self._stop_run_type()
@@ -399,12 +396,9 @@ class BaseComponent:
             await self._user("_execute_once")
 
     async def _on_main_request(self, request: Any) -> Any:
-        """The main service: ``main_service_callback`` (``async def`` on the loop, ``def`` in a thread)."""
+        """The main service: ``main_service_callback`` by the rule for work (``call_work``)."""
         response = self.main_srv_type.Response()
-        if inspect.iscoroutinefunction(self.main_service_callback):
-            result = await self.main_service_callback(request, response)
-        else:
-            result = await anyio.to_thread.run_sync(self.main_service_callback, request, response)
+        result = await call_work(self.main_service_callback, (request, response))
         return response if result is None else result
 
     # -- what subclasses override --------------------------------------------------------------
@@ -665,10 +659,6 @@ async def _applied(retype: asyncio.Future[bool] | None) -> bool:
 def _one_line(error: BaseException) -> str:
     text = str(error).strip()
     return f"{type(error).__name__}: {text.splitlines()[0]}" if text else type(error).__name__
-
-
-async def _maybe_await(value: Any) -> Any:
-    return await value if inspect.isawaitable(value) else value
 
 
 def _topics(topics: Iterable[Topic] | None, what: str) -> list[Topic]:

@@ -13,6 +13,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
 
+from aiosugar._core.callables import is_async
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 
@@ -65,7 +67,7 @@ def _guarded(method: F, states: tuple[str, ...]) -> F:
             raise ComponentStateError(f"{type(self).__name__}.{method.__name__} runs only in state "
                                       f"{' / '.join(states)}; the component is {state}")
 
-    if inspect.iscoroutinefunction(method):
+    if is_async(method):
         @functools.wraps(method)
         async def guarded_async(self: Any, *args: Any, **kwargs: Any) -> Any:
             check(self)

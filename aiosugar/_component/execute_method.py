@@ -17,16 +17,15 @@ Client: ``request_for(action)`` carries an action's static arguments as JSON key
 
 from __future__ import annotations
 
-import functools
 import inspect
 import json
 import logging
 from typing import Any
 
-import anyio
 from aiosugar_interfaces.srv import ExecuteMethod
 
 from aiosugar._component.decorators import action_info
+from aiosugar._core.callables import call_work
 from aiosugar._core.exceptions import RemoteActionError
 from aiosugar._core.log import PEER_TEXT_LIMIT, bounded
 from aiosugar._engine.action import Action
@@ -99,11 +98,7 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
         return response
     method = getattr(component, name)
     try:
-        if inspect.iscoroutinefunction(method):
-            result = await method(**kwargs)
-        else:
-            result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs),
-                                                    abandon_on_cancel=True)
+        result = await call_work(method, kwargs=kwargs)
     except Exception as exc:
         reason = bounded(f"{type(exc).__name__}: {exc}", 2 * _ECHO_CHARS)
         log.warning("%s: execute_method '%s' raised %s", component.node_name, name, reason)

@@ -7,6 +7,7 @@ import inspect
 from collections.abc import Awaitable, Callable, Mapping
 from typing import Any
 
+from aiosugar._core.callables import is_async
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._engine.conditions import MsgPath, resolve_path
 from aiosugar._engine.topics import Topic
@@ -39,7 +40,7 @@ class Action:
             raise ValueError(f"action '{self.name}': timeout must be a positive number of seconds, "
                              f"not {timeout!r}")
         self.timeout = timeout
-        self.is_async = _is_async(method)
+        self.is_async = is_async(method)
         #: the dynamic arguments, in argument order: (position or keyword, topic name, path, the
         #: MsgPath), resolved once here rather than per run
         self._fills: tuple[tuple[int | str, str, tuple[str | int, ...], MsgPath], ...] = tuple(
@@ -81,14 +82,6 @@ class Action:
 
     def __repr__(self) -> str:
         return f"Action({self.name})"
-
-
-def _is_async(method: Callable[..., Any]) -> bool:
-    while isinstance(method, functools.partial):
-        method = method.func
-    if inspect.iscoroutinefunction(method):
-        return True
-    return not inspect.isroutine(method) and inspect.iscoroutinefunction(type(method).__call__)
 
 
 def _qualified_name(method: Callable[..., Any]) -> str:

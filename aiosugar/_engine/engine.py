@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import functools
-import inspect
 import json
 import logging
 import time
@@ -22,6 +21,7 @@ from typing import Any
 import anyio
 from anyio.abc import TaskGroup
 
+from aiosugar._core.callables import is_pending
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
 from aiosugar._engine.action import Action, SystemAction
@@ -472,7 +472,8 @@ class EventEngine:
         runner.submit(Trigger(watch.event, self._with_arg_topics(watch, data, now), {}, now))
 
     def _poll(self, watch: _Watch) -> None:
-        """One tick of a callable event: a sync callable is evaluated now, an async one in a task."""
+        """One tick of a callable event, by the rule for hooks (``call_hook``) without its
+        coroutine: the callable is called now, and a pending result is awaited in a task."""
         call = watch.event.callable
         assert call is not None
         watch.stats.evaluations += 1
@@ -481,7 +482,7 @@ class EventEngine:
         except Exception as exc:
             self._polled(watch, None, exc)
             return
-        if inspect.isawaitable(value):
+        if is_pending(value):
             watch.polling = asyncio.get_running_loop().create_task(
                 self._await_poll(watch, value), name=f"aiosugar-poll:{watch.event.name}")
         else:

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import functools
-import inspect
 import logging
 import time
 from collections import deque
@@ -13,6 +11,7 @@ from typing import Any
 
 import anyio
 
+from aiosugar._core.callables import call_work
 from aiosugar._core.log import RateLimitedLog
 from aiosugar._engine.action import Action
 from aiosugar._engine.events import Event
@@ -26,7 +25,8 @@ _QUEUE_WARNING = 10_000
 
 async def run_action(action: Action, data: Mapping[str, Any], limiter: anyio.CapacityLimiter,
                      owner: str) -> ActionOutcome:
-    """Run one action: ``async def`` on the loop, sync in a worker thread; never raises but cancellation.
+    """Run one action by the rule for work (``call_work``: ``async def`` on the loop, ``def`` in
+    a worker thread, at most ``limiter``'s tokens at a time); never raises but cancellation.
 
     A sync action cannot be interrupted: on cancellation its thread is abandoned (it finishes on
     its own) and the outcome says ``cancelled``.
@@ -34,13 +34,13 @@ async def run_action(action: Action, data: Mapping[str, Any], limiter: anyio.Cap
     started = time.monotonic()
     try:
         args, kwargs = action.bind(data)
-        if action.timeout is None and action.is_async:  # the hot path: no extra coroutine
+        if action.timeout is None and action.is_async:  # call_work's own path, without its coroutine
             result = await action.method(*args, **kwargs)
         elif action.timeout is None:
-            result = await _call(action, args, kwargs, limiter)
+            result = await call_work(action.method, args, kwargs, limiter=limiter)
         else:
             with anyio.fail_after(action.timeout):
-                result = await _call(action, args, kwargs, limiter)
+                result = await call_work(action.method, args, kwargs, limiter=limiter)
     except anyio.get_cancelled_exc_class():
         log.debug("%s: action '%s' cancelled", owner, action.name)
         raise
@@ -53,15 +53,6 @@ async def run_action(action: Action, data: Mapping[str, Any], limiter: anyio.Cap
     outcome = ActionOutcome(action.name, started, time.monotonic(), result=result)
     log.debug("%s: action '%s' done in %.3f s", owner, action.name, outcome.ended - started)
     return outcome
-
-
-async def _call(action: Action, args: tuple[Any, ...], kwargs: dict[str, Any],
-                limiter: anyio.CapacityLimiter) -> Any:
-    if action.is_async:
-        return await action.method(*args, **kwargs)
-    result = await anyio.to_thread.run_sync(functools.partial(action.method, *args, **kwargs),
-                                            limiter=limiter, abandon_on_cancel=True)
-    return await result if inspect.isawaitable(result) else result
 
 
 class EventRunner:

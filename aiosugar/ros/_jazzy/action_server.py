@@ -12,17 +12,15 @@ returns a result with the goal still active succeeds it; one that raises aborts 
 from __future__ import annotations
 
 import asyncio
-import functools
-import inspect
 import logging
 from collections.abc import Callable
 from typing import Any
 
-import anyio
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.node import Node
 
+from ..._core.callables import call_work
 from .inbox import Inbox
 
 log = logging.getLogger("aiosugar.ros")
@@ -55,11 +53,7 @@ class LoopActionServer(ActionServer):
             await asyncio.gather(previous, return_exceptions=True)
         result = None
         try:
-            if inspect.iscoroutinefunction(self._execute):
-                result = await self._execute(goal_handle)
-            else:
-                result = await anyio.to_thread.run_sync(functools.partial(self._execute, goal_handle),
-                                                        abandon_on_cancel=True)
+            result = await call_work(self._execute, (goal_handle,))
         except asyncio.CancelledError:
             log.info("goal %s aborted: a newer goal arrived or the server closed",
                      bytes(goal_handle.goal_id.uuid).hex())

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import inspect
 import logging
 from collections.abc import Callable
 from typing import Any
@@ -13,6 +12,7 @@ from lifecycle_msgs.srv import ChangeState
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
+from ..._core.callables import call_hook
 from ..abc import LifecycleNode as LifecycleNodeABC
 from .inbox import Inbox
 from .node import JazzyNode
@@ -131,9 +131,7 @@ class JazzyLifecycleNode(JazzyNode, LifecycleNodeABC):
             hook = getattr(self._hooks, name, None)
             if hook is None:
                 return TransitionCallbackReturn.SUCCESS
-            result = hook(previous)
-            if inspect.isawaitable(result):
-                result = await result
+            result = await call_hook(hook, previous)
         except Exception:
             log.exception("%s: %s raised; the transition fails", self.fully_qualified_name, name)
             return TransitionCallbackReturn.ERROR

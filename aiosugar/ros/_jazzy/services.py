@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import inspect
 import logging
 from collections.abc import Callable
 from typing import Any
@@ -12,6 +11,7 @@ from rclpy.client import Client
 from rclpy.node import Node
 from rclpy.service import Service
 
+from ..._core.callables import handler_runs_inline
 from ..abc import ServiceHandler
 from ..errors import CallTimeoutError, ServerLostError, ServiceUnavailableError
 from .futures import adopt
@@ -155,7 +155,7 @@ class LoopService(Service):
             super().send_response(response, header)
 
     def _answer(self, request: Any, header: Any) -> None:
-        if inspect.iscoroutinefunction(self._handler):
+        if not handler_runs_inline(self._handler):
             task = asyncio.get_running_loop().create_task(
                 self._answer_async(request, header), name=f"aiosugar-srv:{self.srv_name}")
             self._tasks.add(task)

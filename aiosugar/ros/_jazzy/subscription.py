@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import asyncio
-import inspect
 import logging
 from collections.abc import Callable
 from typing import Any
 
+from ..._core.callables import handler_runs_inline
 from ..._core.mailbox import Mailbox
 from ..abc import MessageHandler
 from ..abc import Subscription as SubscriptionABC
@@ -33,7 +33,7 @@ class Subscription(SubscriptionABC):
         self._mailbox: Mailbox[Any] = Mailbox(
             buffer, log, f"topic '{topic}': loop-side buffer full (%d), %d oldest message(s) dropped")
         self._consumer: asyncio.Task[None] | None = None
-        if handler is not None and inspect.iscoroutinefunction(handler):
+        if handler is not None and not handler_runs_inline(handler):
             self._consumer = asyncio.get_running_loop().create_task(
                 self._consume(handler), name=f"aiosugar-sub:{topic}")
 
