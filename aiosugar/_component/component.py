@@ -38,6 +38,7 @@ from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import EventRun, Trigger
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import Topic
 from aiosugar._engine.waiters import RunWaiters
 from aiosugar.ros.abc import RosBridge, Subscription
@@ -47,7 +48,7 @@ from aiosugar.ros.types import resolve_type
 
 log = logging.getLogger("aiosugar.component")
 
-class BaseComponent:
+class BaseComponent(Owner):
     """A lifecycle node with inputs (subscribed on activation), outputs (``publishers_dict``),
     events routed to it, a ``timed`` step and the ``execute_method`` service.
 

@@ -49,7 +49,7 @@ from aiosugar_interfaces.msg import ComponentStatus
 
 from aiosugar._component.status import Status
 from aiosugar._core.checks import is_positive_finite
-from aiosugar._engine.action import Action, SystemAction
+from aiosugar._engine.action import Action, ActionBinder
 from aiosugar._engine.runner import run_action
 
 log = logging.getLogger("aiosugar.fallbacks")
@@ -191,9 +191,11 @@ class FallbackRunner:
         self._alive = alive
         self._loop = asyncio.get_running_loop()
         self._limiter = anyio.CapacityLimiter(1)
-        #: system actions bound once to the component's node
-        self._bound = {id(action): action.on(node) for action in _actions(fallbacks)
-                       if isinstance(action, SystemAction)}
+        #: binds the fallbacks' actions to the component's node; every one is bound now, so the
+        #: ROS entities of its system actions exist before the first attempt
+        self._bind = ActionBinder(node)
+        for action in _actions(fallbacks):
+            self._bind(action)
         #: slot → (index of the action due, attempts it already had)
         self._budgets: dict[str, tuple[int, int]] = {}
         self._gave_up = False
@@ -301,9 +303,6 @@ class FallbackRunner:
         used += 1
         self._budgets[slot] = (index + 1, 0) if used >= fallback.attempts_per_action else (index, used)
         return slot, fallback.actions[index], used
-
-    def _bind(self, action: Action) -> Action:
-        return self._bound.get(id(action), action)
 
 
 def _actions(fallbacks: ComponentFallbacks) -> list[Action]:

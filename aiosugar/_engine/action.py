@@ -92,7 +92,7 @@ def _qualified_name(method: Callable[..., Any]) -> str:
 
 class SystemAction(Action):
     """An action that needs a ROS node: ``prepare(node)`` creates its entities and returns the
-    coroutine function to run (the owner's engine does this when the action is added)."""
+    coroutine function to run (``ActionBinder`` does this once per owner)."""
 
     def __init__(self, name: str, prepare: Callable[[RosNode], Callable[..., Awaitable[Any]]],
                  *, timeout: float | None = None) -> None:
@@ -107,3 +107,32 @@ class SystemAction(Action):
 
     async def _unbound(self) -> None:
         raise TypeError(f"system action '{self.name}' was run without being bound to a node")
+
+
+class ActionBinder:
+    """Binds the actions one owner runs to that owner: the one place an action meets its owner.
+
+    Actions are declared without an owner (in a recipe, in a component's fallbacks); whoever runs
+    one binds it first. ``rebind`` (optional) is the owner's own binding, applied first: the
+    launcher's binds ``shutdown`` to itself and a component process's lifecycle actions and
+    method calls to that process; it returns the action unchanged when it has nothing to bind.
+    Then a ``SystemAction`` is bound to the owner's ``node`` (``SystemAction.on``), once per
+    action: its ROS entities are created at that first binding and every later binding, and so
+    every run, reuses them. Any other action runs as declared.
+    """
+
+    def __init__(self, node: RosNode | None, rebind: Callable[[Action], Action] | None = None) -> None:
+        self._node = node
+        self._rebind = rebind
+        self._bound: dict[SystemAction, Action] = {}
+
+    def __call__(self, action: Action) -> Action:
+        """``action`` as this owner runs it; ``TypeError`` for a system action without a node."""
+        if self._rebind is not None:
+            action = self._rebind(action)
+        if not isinstance(action, SystemAction):
+            return action
+        bound = self._bound.get(action)
+        if bound is None:
+            bound = self._bound[action] = action.on(self._node)
+        return bound

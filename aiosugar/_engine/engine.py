@@ -24,11 +24,12 @@ from anyio.abc import TaskGroup
 from aiosugar._core.callables import is_pending
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
-from aiosugar._engine.action import Action, SystemAction
+from aiosugar._engine.action import Action, ActionBinder
 from aiosugar._engine.blackboard import Blackboard, Entry
 from aiosugar._engine.events import Event
 from aiosugar._engine.listeners import RunListeners
 from aiosugar._engine.outcomes import ActionOutcome, EventRun, EventStats, Trigger
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.runner import EventRunner, run_action
 from aiosugar._engine.topics import Topic, resolve_name
 from aiosugar._engine.waiters import RunWaiters
@@ -163,7 +164,7 @@ class _Ticker:
         return running
 
 
-class EventEngine:
+class EventEngine(Owner):
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
@@ -177,6 +178,8 @@ class EventEngine:
     e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
     and ``on_discard`` with every trigger a busy policy dropped or replaced (on the loop; they must
     not block). ``unsubscribed``: topic keys the engine does not subscribe to (the caller feeds them).
+    Actions are bound to this owner when added or executed (``ActionBinder``: system actions to
+    ``node``, once each; ``rebind`` is the owner's own binding, applied first).
 
     A deadline event (``Event(topic.silent_for(s))``) is armed when the engine starts (or when it
     is added to a running engine): it fires once ``s`` seconds after the last message of the topic,
@@ -191,7 +194,8 @@ class EventEngine:
                  clock: Callable[[], float] = time.monotonic,
                  on_run: Callable[[EventRun], None] | None = None,
                  on_discard: Callable[[Trigger], None] | None = None,
-                 unsubscribed: Iterable[str] = ()) -> None:
+                 unsubscribed: Iterable[str] = (),
+                 rebind: Callable[[Action], Action] | None = None) -> None:
         if sync_workers < 1:
             raise ValueError(f"sync_workers must be >= 1, not {sync_workers}")
         self.node = node
@@ -219,7 +223,8 @@ class EventEngine:
         self._on_discard = on_discard
         #: topic keys the engine does not subscribe to: whoever made it feeds them
         self._unsubscribed = frozenset(unsubscribed)
-        self._bound: dict[SystemAction, Action] = {}
+        #: every action added or executed runs as this binds it (see ``ActionBinder``)
+        self._bind = ActionBinder(node, rebind)
         self._trace: Any = None
 
     # -- declaration -------------------------------------------------------------------------
@@ -232,7 +237,7 @@ class EventEngine:
         for action in actions:
             if not isinstance(action, Action):
                 raise TypeError(f"event '{event.name}': expected Action objects, not {action!r}")
-        actions = [self._own(action) for action in actions]
+        actions = [self._bind(action) for action in actions]
         known = self._watches.get(event.id)
         keys = known.keys if known else {topic.name: self._register(topic) for topic in event.topics()}
         arg_topics = [(topic, self._register(topic)) for action in actions for topic in action.topics()
@@ -252,14 +257,6 @@ class EventEngine:
                 self._index.setdefault(key, []).append(watch)
         if self._tg is not None:
             self._activate(watch)
-
-    def _own(self, action: Action) -> Action:
-        """System actions run on this engine's node: bind them once (their entities are made now)."""
-        if not isinstance(action, SystemAction):
-            return action
-        if action not in self._bound:
-            self._bound[action] = action.on(self.node)
-        return self._bound[action]
 
     def _register(self, topic: Topic) -> str:
         key = topic.key(self._namespace, self._node_name)
@@ -536,7 +533,7 @@ class EventEngine:
 
     async def execute(self, action: Action, data: Mapping[str, Any] | None = None) -> ActionOutcome:
         """Run ``action`` now (not through an event), with ``data`` for its dynamic arguments."""
-        outcome = await run_action(self._own(action), data or {}, self._limiter, self.owner)
+        outcome = await run_action(self._bind(action), data or {}, self._limiter, self.owner)
         self._traced(outcome, None)
         return outcome
 
@@ -563,6 +560,7 @@ class EventEngine:
             f"event '{event.name}' did not run within {timeout} s ({self._watches[event.id].stats})"))
 
     def watches(self, event: Event) -> bool:
+        """True when ``event`` was added to this engine."""
         return event.id in self._watches
 
     def stats(self, event: Event) -> EventStats:

@@ -29,9 +29,10 @@ from aiosugar._core.signals import run
 from aiosugar._engine.action import Action
 from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import EventRun
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import resolve_name
 from aiosugar._launch.monitor import Monitor, bridge_event
-from aiosugar._launch.routing import MONITOR_NODE, Route, RoutingPlan, component_of, lifecycle_target, route
+from aiosugar._launch.routing import MONITOR_NODE, RoutingPlan, component_of, lifecycle_target, route
 from aiosugar._procs import shm as _shm
 from aiosugar._procs import spec
 from aiosugar._procs.remote_runs import RemoteRuns
@@ -95,8 +96,6 @@ class Launcher:
         self._execute_clients: dict[str, Any] = {}
         #: callable event id → its events on the component side of bridges
         self._bridged: dict[str, list[Event]] = {}
-        #: callable events whose only Monitor action is the bridge signal
-        self._signal_only: set[str] = set()
         #: set by the ``shutdown`` action; ``bringup()`` returns when it is
         self.shutdown_requested = asyncio.Event()
 
@@ -198,7 +197,7 @@ class Launcher:
         self._bridge = bridge
         try:
             await self._check_names(bridge, discovering_since)
-            self._monitor = Monitor(bridge, self._bound(plan), self.namespace)
+            self._monitor = Monitor(bridge, plan, self.namespace, rebind=self._bound_here)
             self._watch_remote_runs(routed)
             self._processes.supervise(self._monitor.node, self.namespace)
             attaching = [(name, self._processes.spawn_first(name)) for name in self._processes]
@@ -317,22 +316,13 @@ class Launcher:
             component_event = bridge_event(link)
             self._bridged.setdefault(link.event.id, []).append(component_event)
             routed[link.component].append((component_event, list(link.actions)))
-        self._signal_only = {link.event.id for link in plan.bridges} - {
-            r.event.id for r in (*plan.monitor, *plan.launcher)}
         return routed
 
-    def _bound(self, plan: RoutingPlan) -> RoutingPlan:
-        """The plan with the Launcher's actions bound (see ``_bound_here``), and the Monitor's
-        calls of a component process's methods sent over that process's control channel."""
-        routes = [Route(r.event, tuple(map(self._bound_here, r.actions))) for r in plan.launcher]
-        monitor = [Route(r.event, tuple(self._bound_here(a) if isinstance(a, ComponentMethodAction) else a
-                                        for a in r.actions)) for r in plan.monitor]
-        return dataclasses.replace(plan, launcher=routes, monitor=monitor)
-
     def _bound_here(self, action: Action) -> Action:
-        """``action`` bound to what runs it here: ``shutdown`` to this launcher, a lifecycle
-        action of a component process to that process, a call of a component process's method
-        (``update_parameter``, ``reconfigure`` ...) to that process's control channel."""
+        """``action`` bound to what runs it here (the ``rebind`` of the Monitor's engine, see
+        ``ActionBinder``): ``shutdown`` to this launcher, a lifecycle action of a component
+        process to that process, a call of a component process's method (``update_parameter``,
+        ``reconfigure`` ...) to that process's control channel; any other action unchanged."""
         if isinstance(action, ShutdownAction):
             return Action(self.request_shutdown, name=action.name)
         if isinstance(action, ComponentMethodAction) and action.component in self._processes:
@@ -419,23 +409,20 @@ class Launcher:
                 removed = await _shm.sweep(leftovers)
                 log.info("removed %d shared-memory file(s) left by killed component processes", len(removed))
 
+    def _owners(self, owner: str | None) -> list[Owner]:
+        """The running owners of events (or just the one named ``owner``): the Monitor (named
+        ``monitor``), the components in this process and the component processes."""
+        named: list[tuple[str, Owner]] = [] if self._monitor is None else [(MONITOR_NODE, self._monitor)]
+        named += [(c.node_name, c) for c in self._components if c.node_name not in self._processes]
+        named += self._remote_runs.items()
+        return [found for name, found in named if owner in (None, name)]
+
     def _waits(self, event: Event, timeout: float | None, owner: str | None) -> list[Awaitable[EventRun]]:
         """A wait for the next run of ``event``'s actions at each running owner (or just ``owner``),
-        by the event it knows it by (a callable event's component side is its bridge event; the
-        Monitor's bridge signal alone is not a run of the event's actions)."""
+        by the event it knows it by (a callable event's component side is its bridge event)."""
         known = (event, *self._bridged.get(event.id, ()))
-        waits: list[Awaitable[EventRun]] = []
-        monitor = self._monitor
-        if (monitor is not None and owner in (None, MONITOR_NODE) and event.id not in self._signal_only
-                and monitor.engine.watches(event)):
-            waits.append(monitor.engine.wait_for(event, timeout))
-        for component in self._components:
-            if component.node_name not in self._processes and owner in (None, component.node_name):
-                waits += [component.wait_for(e, timeout) for e in known if component.watches(e)]
-        for name, runs in self._remote_runs.items():
-            if owner in (None, name):
-                waits += [runs.wait_for(e.id, timeout) for e in known if runs.watches(e.id)]
-        return waits
+        return [found.wait_for(e, timeout) for found in self._owners(owner)
+                for e in known if found.watches(e)]
 
     async def wait_for(self, event: Event, timeout: float | None = None,
                        owner: str | None = None) -> EventRun:
@@ -471,11 +458,10 @@ class Launcher:
         bounds a call to another process."""
         if self._monitor is None:
             raise RuntimeError("the launcher is not running: use 'async with launcher' first")
-        action = self._bound_here(action)
         name = component_of(action)
-        if name in self._processes:
+        if name in self._processes and lifecycle_target(action) is None:
             return await self._execute_remote(name, action, timeout or action.timeout)
-        outcome = await self._monitor.engine.execute(action)
+        outcome = await self._monitor.engine.execute(action)  # bound there (see ``_bound_here``)
         if outcome.error is not None:
             raise outcome.error
         return outcome.result

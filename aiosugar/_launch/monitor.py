@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from std_msgs.msg import UInt64
@@ -10,6 +11,8 @@ from aiosugar._component.relay import BRIDGE_BACKLOG, BRIDGE_MATCH_TIMEOUT_S, BR
 from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
+from aiosugar._engine.outcomes import EventRun
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import Topic
 from aiosugar._launch.routing import MONITOR_NODE, BridgeRoute, RoutingPlan
 from aiosugar.ros.abc import RosBridge
@@ -26,15 +29,20 @@ def bridge_event(route: BridgeRoute) -> Event:
                  name=f"{event.name}@{route.component}")
 
 
-class Monitor:
+class Monitor(Owner):
     """Runs the Monitor's part of a routing plan on a node named ``monitor``: system actions,
     the Launcher's actions (same loop: an in-process hand-off), and one ``BridgeLink`` per bridge
     topic that forwards a callable event's triggers to its component until it is done with them
-    (see ``aiosugar._component.relay``)."""
+    (see ``aiosugar._component.relay``). ``rebind`` is the launcher's binding of the actions it
+    runs (see ``ActionBinder``), applied to every action of the Monitor's engine."""
 
-    def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "") -> None:
+    def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "",
+                 rebind: Callable[[Action], Action] | None = None) -> None:
         self.node = bridge.create_node(MONITOR_NODE, namespace)
-        self.engine = EventEngine(self.node)
+        self.engine = EventEngine(self.node, rebind=rebind)
+        #: the events whose actions the Monitor or the launcher run (a callable event whose only
+        #: Monitor action is its bridge signal is not among them: its actions run in a component)
+        self._runs_actions = {route.event.id for route in (*plan.monitor, *plan.launcher)}
         #: component name → the links forwarding triggers to it
         self.links: dict[str, list[BridgeLink]] = {}
         for route in (*plan.monitor, *plan.launcher):
@@ -48,6 +56,16 @@ class Monitor:
         self.engine.add(route.event, Action(link.signal, name=f"bridge({route.topic})"))
         link.stats = self.engine.stats(route.event)  # the event's counters in the Monitor
         self.links.setdefault(route.component, []).append(link)
+
+    def watches(self, event: Event) -> bool:
+        """True when the Monitor or the launcher run actions of ``event``."""
+        return event.id in self._runs_actions
+
+    async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
+        """The next run of ``event``'s actions by the Monitor or the launcher."""
+        if not self.watches(event):
+            raise ValueError(f"event '{event.name}' is not watched by the Monitor")
+        return await self.engine.wait_for(event, timeout)
 
     def component_down(self, name: str) -> None:
         """``name``'s process died (it is being respawned): its triggers wait, by busy policy."""

@@ -18,6 +18,7 @@ from typing import Any
 from aiosugar._core.exceptions import EngineStoppedError, RemoteActionError
 from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import ActionOutcome, EventRun, Trigger
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.waiters import RunWaiters
 from aiosugar._procs.control import LINE_LIMIT, line
 
@@ -52,7 +53,7 @@ def _outcome_fields(outcome: ActionOutcome) -> dict[str, Any]:
     return fields
 
 
-class RemoteRuns:
+class RemoteRuns(Owner):
     """The runs of the events watched by one component process, as its process reports them."""
 
     def __init__(self, events: dict[str, tuple[Event, int]]) -> None:
@@ -60,13 +61,15 @@ class RemoteRuns:
         self._events = events
         self._waiters = RunWaiters()
 
-    def watches(self, event_id: str) -> bool:
-        return event_id in self._events
+    def watches(self, event: Event) -> bool:
+        """True when the process runs ``event`` (by the id the child knows it by)."""
+        return event.id in self._events
 
-    async def wait_for(self, event_id: str, timeout: float | None) -> EventRun:
-        """The next run of the event (by the child's event id) this process completes."""
-        event = self._events[event_id][0]
-        return await self._waiters.wait(event_id, timeout,
+    async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
+        """The next run of ``event`` this process reports."""
+        if not self.watches(event):
+            raise ValueError(f"event '{event.name}' is not watched by this component process")
+        return await self._waiters.wait(event.id, timeout,
                                         lambda: f"event '{event.name}' did not run within {timeout} s")
 
     def close(self) -> None:
