@@ -290,7 +290,7 @@ async def time_launcher(components: int) -> dict[str, Any]:
         server_cpu = procfs.values(servers, procfs.cpu_ticks)
     finally:
         stopping = time.monotonic()
-        await launcher.__aexit__(None, None, None)
+        await launcher.aclose()
     return {"up_s": up, "down_s": time.monotonic() - stopping, "rss_kib": rss, "cpu_ticks": cpu,
             "fork_server_cpu_ticks": sum(server_cpu)}
 

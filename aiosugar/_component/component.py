@@ -169,12 +169,13 @@ class BaseComponent(Owner):
                 alive=lambda: self.lifecycle_state not in _NO_FALLBACKS)
         return self.node
 
-    async def detach(self) -> None:
-        """Shut the component down (if it still runs) and destroy its node."""
+    async def aclose(self) -> None:
+        """Shut the component down (if it still runs) and destroy its node; it may be attached
+        again. Closing a component that is not attached does nothing."""
         if self.node is None:
             return
         if self._fallback_runner is not None:
-            await self._fallback_runner.close()
+            await self._fallback_runner.aclose()
         for transition in list(self._transitions):  # a hung configure must not hold the shutdown
             transition.cancel()
         await asyncio.gather(*self._transitions, return_exceptions=True)
@@ -182,10 +183,14 @@ class BaseComponent(Owner):
             await self.node.shutdown()
         if self._health is not None:
             self._health.close()
-        self.node.destroy()
+        self.node.close()
         self.node = self._health = self._parameters = None
         self._runs.fail_all(EngineStoppedError(f"component '{self.node_name}' was shut down"))
         self._runs = RunWaiters()
+
+    async def detach(self) -> None:
+        """Alias of ``aclose`` (the component's shutdown under its earlier name)."""
+        await self.aclose()
 
     def watches(self, event: Event) -> bool:
         """True when ``event`` is added or routed to this component (active or not)."""
@@ -214,7 +219,7 @@ class BaseComponent(Owner):
     @property
     def fallbacks_state(self) -> FallbacksState:
         """Where the fallbacks are: given up or not, running or not, the recent attempts (those of
-        the last attachment after ``detach``)."""
+        the last attachment after ``aclose``)."""
         if self._fallback_runner is None:
             return FallbacksState(gave_up=False, running=False, attempts=())
         return self._fallback_runner.state
@@ -285,7 +290,7 @@ class BaseComponent(Owner):
                                        unsubscribed=[event.topic.name for event in bridges])  # type: ignore[union-attr]
             for event, actions in events:
                 self._engine.add(event, actions)
-            await self._engine.__aenter__()
+            await self._engine.start()
             for event in bridges:  # subscribed once the engine runs: each trigger is fed to it
                 self._inboxes[event.id] = BridgeInbox(node, event.topic, self._engine.feed)  # type: ignore[arg-type]
         self._start_run_type()
@@ -317,7 +322,7 @@ class BaseComponent(Owner):
             self._main_service = None
         if self._main_action is not None:
             action_server, self._main_action = self._main_action, None
-            await action_server.close()
+            await action_server.aclose()
 
     async def on_deactivate(self, _previous: Any) -> bool | None:
         await self._stop_running()
@@ -345,7 +350,7 @@ class BaseComponent(Owner):
             inbox.stop()  # nothing more is fed; runs the engine cuts short are still acknowledged
         if self._engine is not None:
             engine, self._engine = self._engine, None
-            await engine.__aexit__(None, None, None)
+            await engine.aclose()
         inboxes, self._inboxes = self._inboxes, {}
         for inbox in inboxes.values():
             inbox.close()

@@ -212,7 +212,7 @@ class FallbackRunner:
         running = self._task is not None and not self._task.done()
         return FallbacksState(self._gave_up, running, tuple(self._history))
 
-    async def close(self) -> None:
+    async def aclose(self) -> None:
         """Stop: no further attempts; one in progress is cancelled (a sync one's thread is abandoned)."""
         self._closed = True
         self._status.remove_listener(self._on_change)

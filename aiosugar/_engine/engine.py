@@ -172,7 +172,7 @@ class EventEngine(Owner):
     saves its ~0.1 ms of CPU per run on high-rate events); without one, feed messages yourself with
     ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
-    Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
+    Leaving ``async with`` (``aclose``) cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
     TTLs (deadline timers sleep on the loop's clock, so a replaced clock should advance like it,
     e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
@@ -272,6 +272,15 @@ class EventEngine(Owner):
     # -- lifecycle ---------------------------------------------------------------------------
 
     async def __aenter__(self) -> EventEngine:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc_info: object) -> None:
+        await self.aclose()
+
+    async def start(self) -> None:
+        """Subscribe, arm the events and start running actions; ``RuntimeError`` if it runs already.
+        A start that fails stops what it started (``aclose``) and raises the failure."""
         if self._host is not None:
             raise RuntimeError(f"engine {self.owner} is already running")
         ready: asyncio.Future[None] = asyncio.get_running_loop().create_future()
@@ -280,9 +289,8 @@ class EventEngine(Owner):
         try:
             await ready
         except BaseException:
-            await self.__aexit__(None, None, None)
+            await self.aclose()
             raise
-        return self
 
     async def _run(self, ready: asyncio.Future[None]) -> None:
         """The engine task: hosts the task group of action runs; stops the tickers when it ends."""
@@ -300,7 +308,7 @@ class EventEngine(Owner):
                 ready.set_result(None)
                 await anyio.sleep_forever()
         except BaseException as exc:
-            if not ready.done():  # failed while starting: __aenter__ raises it
+            if not ready.done():  # failed while starting: start() raises it
                 ready.set_exception(exc)
             elif not isinstance(exc, asyncio.CancelledError):
                 log.exception("%s: the engine task failed; its events no longer run", self.owner)
@@ -311,7 +319,10 @@ class EventEngine(Owner):
             if running:
                 await asyncio.wait(running)
 
-    async def __aexit__(self, *exc_info: Any) -> None:
+    async def aclose(self) -> None:
+        """Stop: cancel running actions and wait up to ``shutdown_grace`` s for them; waiters of
+        ``wait_for`` get ``EngineStoppedError``; a failure of the engine task is raised here.
+        Closing an engine that is not running does nothing."""
         host, self._host = self._host, None
         if host is None:  # never started (or already stopped): nothing to stop
             return

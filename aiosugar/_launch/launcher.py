@@ -204,11 +204,11 @@ class Launcher:
             attaching += [(c.node_name, self._attach(c, routed[c.node_name])) for c in self._components
                           if c.node_name not in self._in_child]
             await self._each(attaching, "not started")
-            await self._monitor.__aenter__()
+            await self._monitor.start()
             await self._each([*((c.node_name, self._activated(c)) for c in self._to_activate),
                               *((name, self._answering(name)) for name in self._processes)], "not ACTIVE")
         except BaseException:
-            await self.__aexit__(None, None, None)
+            await self.aclose()
             raise
         return self
 
@@ -287,7 +287,7 @@ class Launcher:
                 answers += await asyncio.gather(*(probe.node_answers(name, NAME_PROBE_S, discover=True)
                                                   for name in rest))
         finally:
-            probe.destroy()
+            probe.close()
         live = [name for name in ours if name in taken and answers[taken.index(name)]]
         gone = [name for name, answer in zip(taken, answers, strict=True) if answer is False]
         if gone:
@@ -377,13 +377,17 @@ class Launcher:
         if component.node_name in self._log_levels:
             node.set_log_level(self._log_levels[component.node_name])
 
-    async def __aexit__(self, *exc_info: Any) -> None:
-        """Stop the Monitor first (no action may start a component being shut down), then the
-        components and their processes, and close the bridge whatever failed before."""
+    async def __aexit__(self, *exc_info: object) -> None:
+        await self.aclose()
+
+    async def aclose(self) -> None:
+        """Shut the system down (what leaving ``async with`` does): stop the Monitor first (no
+        action may start a component being shut down), then the components and their
+        processes, and close the bridge whatever failed before. Closing twice does nothing more."""
         try:
             if self._monitor is not None:
                 monitor, self._monitor = self._monitor, None
-                await monitor.__aexit__(None, None, None)
+                await monitor.aclose()
         finally:
             for runs in self._remote_runs.values():
                 runs.close()
@@ -391,7 +395,7 @@ class Launcher:
             self._execute_clients.clear()
             local = [c for c in self._components if c.node_name not in self._processes]
             detached, closed = await asyncio.gather(
-                asyncio.gather(*(c.detach() for c in local), return_exceptions=True),
+                asyncio.gather(*(c.aclose() for c in local), return_exceptions=True),
                 self._processes.aclose(PROCESS_GRACE_S))
             results = {**dict(zip((c.node_name for c in local), detached, strict=True)), **closed}
             for name, result in results.items():

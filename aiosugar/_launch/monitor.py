@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 from std_msgs.msg import UInt64
 
@@ -83,16 +82,24 @@ class Monitor(Owner):
             link.gone()
 
     async def __aenter__(self) -> Monitor:
-        await self.engine.__aenter__()
+        await self.start()
         return self
 
-    async def __aexit__(self, *exc_info: Any) -> None:
+    async def __aexit__(self, *exc_info: object) -> None:
+        await self.aclose()
+
+    async def start(self) -> None:
+        """Start the Monitor's engine (its events are evaluated and their actions run from now)."""
+        await self.engine.start()
+
+    async def aclose(self) -> None:
+        """Stop the engine, close the bridge links and the Monitor's node, whatever fails first."""
         try:
-            await self.engine.__aexit__(*exc_info)
+            await self.engine.aclose()
         finally:
             try:
                 for links in self.links.values():
                     for link in links:
                         await link.aclose()
             finally:
-                self.node.destroy()
+                self.node.close()

@@ -157,7 +157,7 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
                 task.cancel()
             await asyncio.gather(reading, *running, return_exceptions=True)
         finally:
-            await component.detach()
+            await component.aclose()
     control.close()
     return exit_code
 

@@ -197,7 +197,7 @@ class ComponentProcess:
         finally:
             self._pending.pop(command_id, None)
 
-    async def close(self, grace: float = 10.0) -> int:
+    async def aclose(self, grace: float = 10.0) -> int:
         """Ask the child to shut down (end of stdin); SIGTERM after ``grace`` s, SIGKILL 2 s later.
         Returns its exit code; the shared-memory files of a child that did not exit cleanly are
         removed once nobody uses them."""

@@ -271,7 +271,7 @@ class ComponentProcesses:
             comeback.set_result(None)
 
     async def _reap(self, old: ComponentProcess) -> None:
-        await old.close(0.0)  # it has exited: its last output, and its shared memory if it was killed
+        await old.aclose(0.0)  # it has exited: its last output, and its shared memory if it was killed
         self.leftovers |= old.leftovers
 
     def _give_up(self, name: str, why: str) -> None:
@@ -303,7 +303,7 @@ class ComponentProcesses:
                 if process.pid is not None and process.returncode is None:
                     self.leftovers |= await _shm.snapshot(process.pid)
         names = list(self._processes)
-        results = await asyncio.gather(*(self._processes[name].close(grace) for name in names),
+        results = await asyncio.gather(*(self._processes[name].aclose(grace) for name in names),
                                        return_exceptions=True)
         for process in self._processes.values():
             self.leftovers |= process.leftovers

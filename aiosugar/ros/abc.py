@@ -111,8 +111,11 @@ class ActionClient(Protocol):
 class ActionServer(Protocol):
     """An action server made by ``RosNode.action_server``."""
 
-    async def close(self) -> None:
+    async def aclose(self) -> None:
         """Stop taking goals, cancel the running ones and destroy the server."""
+
+    async def close(self) -> None:
+        """Alias of ``aclose`` (the name the README documents)."""
 
 
 class LifecycleState(Protocol):
@@ -206,7 +209,8 @@ class RosNode(ABC):
 
     @abstractmethod
     def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> ActionServer:
-        """Serve an action whose goals run ``execute(goal_handle)`` on the loop (``await server.close()``)."""
+        """Serve an action whose goals run ``execute(goal_handle)`` on the loop; ``await
+        server.aclose()`` ends it."""
 
     @abstractmethod
     async def send_goal(self, client: ActionClient, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
@@ -244,7 +248,13 @@ class RosNode(ABC):
         """The current time of this node's clock as a ``builtin_interfaces/Time`` message."""
 
     @abstractmethod
-    def destroy(self) -> None: ...
+    def close(self) -> None:
+        """Destroy the node and its entities (sync: nothing to await); its subscriptions end and
+        handlers still running are cancelled."""
+
+    def destroy(self) -> None:
+        """Alias of ``close`` (the name the README documents)."""
+        self.close()
 
 
 class LifecycleNode(RosNode):

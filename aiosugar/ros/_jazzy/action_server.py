@@ -77,9 +77,13 @@ class LoopActionServer(ActionServer):
         if future is not None and not future.done():
             future.set_result(response)
 
-    async def close(self) -> None:
+    async def aclose(self) -> None:
         """Abort the executing goal and destroy the server (the node stays)."""
         if self._current is not None:
             self._current.cancel()
             await asyncio.gather(self._current, return_exceptions=True)
-        self.destroy()
+        self.destroy()  # rclpy's ActionServer.destroy
+
+    async def close(self) -> None:
+        """Alias of ``aclose`` (the name the README documents)."""
+        await self.aclose()

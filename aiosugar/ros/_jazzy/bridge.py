@@ -84,14 +84,14 @@ class JazzyBridge(RosBridge):
         self._thread = None
         self._context = None
         try:
-            await thread.stop(self._stop_timeout)
+            await thread.aclose(self._stop_timeout)
         except TimeoutError:
             context.try_shutdown()  # wakes a stuck executor; its nodes are left to the process exit
             raise
         if self._inbox is not None:
             self._inbox.close(BridgeClosedError("the ROS bridge closed before an answer came"))
         for node in list(self._nodes):
-            node.destroy()
+            node.close()
         if self._keeper is not None:
             self._keeper.destroy_node()
             self._keeper = None

@@ -21,17 +21,17 @@ log = logging.getLogger("aiosugar.ros")
 _limited = RateLimitedLog(log)
 
 # "events" and "single" run ``spin_until_future_complete``: it stays in rclpy between callbacks
-# until its future is done or the timeout passes; ``stop`` completes the future, which ends the
+# until its future is done or the timeout passes; ``aclose`` completes the future, which ends the
 # spin at once (``wake()`` does not end a spin of EventsExecutor in rclpy 7.1.6; its ``spin()`` is
 # broken there: full CPU, no callbacks), and so does a context shut down. ``timeout_sec=None`` is
 # no option (EventsExecutor 7.1.6 then holds the GIL and every other thread stops), so a spin ends
-# after an hour and starts again. "waitset" runs ``WaitSetExecutor.serve`` until ``stop``.
+# after an hour and starts again. "waitset" runs ``WaitSetExecutor.serve`` until ``aclose``.
 _SPIN_TIMEOUT_S = 3600.0
 _ERROR_BACKOFF_S = 0.01
 
 
 class ExecutorThread:
-    """Runs an rclpy executor until stopped; callbacks it runs only post to the loop's Inbox.
+    """Runs an rclpy executor until closed; callbacks it runs only post to the loop's Inbox.
 
     ``kind``: ``"waitset"`` (:class:`WaitSetExecutor`, the thread owns one rcl wait set: entity
     churn cannot crash it), ``"events"`` (rclpy's C++ EventsExecutor, which in rclpy 7.1.6 is known
@@ -54,7 +54,7 @@ class ExecutorThread:
         self._stopping = threading.Event()
         self._stopped: asyncio.Future[None] = loop.create_future()
         self._thread = threading.Thread(target=self._run, name="aiosugar-ros-executor", daemon=True)
-        #: what the current spin runs until: ``stop`` completes it (a new one per spin, so done
+        #: what the current spin runs until: ``aclose`` completes it (a new one per spin, so done
         #: callbacks do not pile up on one future)
         self._spin_until = Future()
 
@@ -67,7 +67,7 @@ class ExecutorThread:
     def remove_node(self, node: rclpy.node.Node) -> None:
         self.executor.remove_node(node)
 
-    async def stop(self, timeout: float) -> None:
+    async def aclose(self, timeout: float) -> None:
         """Stop spinning and join the thread without blocking the loop."""
         self._stopping.set()  # before completing the future: a spin that starts after sees it set
         if isinstance(self.executor, WaitSetExecutor):
@@ -83,7 +83,7 @@ class ExecutorThread:
     def _run(self) -> None:
         try:
             while True:
-                # the future of this spin is in place before the check: ``stop`` completes either
+                # the future of this spin is in place before the check: ``aclose`` completes either
                 # this one (the spin returns at once) or the previous one after setting the flag
                 self._spin_until = until = Future()
                 if self._stopping.is_set() or not self._context.ok():

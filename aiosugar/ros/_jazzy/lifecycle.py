@@ -63,11 +63,11 @@ class JazzyLifecycleNode(JazzyNode, LifecycleNodeABC):
         rcl._service_change_state = service
         self.adopt_service(service)
 
-    def destroy(self) -> None:
+    def close(self) -> None:
         """Destroy the node and its state machine: rclpy's ``LifecycleNode`` leaves the machine
         (which holds the node's handle) to the garbage collector, and until it runs the node,
         and the process's DDS participant with it, stay in the ROS graph."""
-        super().destroy()
+        super().close()
         self.rcl._state_machine.destroy_when_not_in_use()
 
     @property

@@ -158,7 +158,7 @@ class JazzyNode(RosNode):
     def stamp(self) -> Any:
         return self.rcl.get_clock().now().to_msg()
 
-    def destroy(self) -> None:
+    def close(self) -> None:
         for sub in list(self._subscriptions):
             sub.close()
         for service in self._services:
