@@ -282,7 +282,7 @@ async def time_launcher(components: int) -> dict[str, Any]:
     processes; their resident memory and CPU seconds once ACTIVE; the seconds the exit took."""
     launcher = launch_recipe.bringup_recipe(components)
     started = time.monotonic()
-    await launcher.__aenter__()
+    await launcher.start()
     try:
         up = time.monotonic() - started
         children, servers = procfs.component_processes(os.getpid())

@@ -24,6 +24,7 @@ from anyio.abc import TaskGroup
 from aiosugar._core.callables import is_pending
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
+from aiosugar._core.resources import AsyncResource
 from aiosugar._engine.action import Action, ActionBinder
 from aiosugar._engine.blackboard import Blackboard, Entry
 from aiosugar._engine.events import Event
@@ -164,7 +165,7 @@ class _Ticker:
         return running
 
 
-class EventEngine(Owner):
+class EventEngine(Owner, AsyncResource):
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
@@ -270,13 +271,6 @@ class EventEngine(Owner):
         return key
 
     # -- lifecycle ---------------------------------------------------------------------------
-
-    async def __aenter__(self) -> EventEngine:
-        await self.start()
-        return self
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.aclose()
 
     async def start(self) -> None:
         """Subscribe, arm the events and start running actions; ``RuntimeError`` if it runs already.

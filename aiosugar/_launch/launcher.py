@@ -25,6 +25,7 @@ from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAc
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import BringupError, EngineStoppedError, NameConflictError, ProcessExitedError
 from aiosugar._core.log import LOG_LEVELS
+from aiosugar._core.resources import AsyncResource
 from aiosugar._core.signals import run
 from aiosugar._engine.action import Action
 from aiosugar._engine.events import Event
@@ -55,7 +56,7 @@ NAME_CHECK_S = 1.0
 NAME_PROBE_S = 1.0
 
 
-class Launcher:
+class Launcher(AsyncResource):
     """``async with launcher:`` starts the bridge and the Monitor, starts the components (attached
     here, or each in a process of its own), configures and activates those to activate
     (concurrently, within ``activation_timeout`` seconds, default 60), and on exit shuts every
@@ -162,7 +163,8 @@ class Launcher:
         """The Monitor while the launcher runs (its ``node`` is the recipe's node in the main process)."""
         return self._monitor
 
-    async def __aenter__(self) -> Launcher:
+    async def start(self) -> None:
+        """Bring the system up (what entering ``async with`` does; see the class docstring)."""
         if spec.importing_main():
             raise RuntimeError("a component process is importing the recipe to find its classes, and the "
                                "recipe starts a launcher at import: put that under "
@@ -210,7 +212,6 @@ class Launcher:
         except BaseException:
             await self.aclose()
             raise
-        return self
 
     def _respec(self, name: str, config: str) -> bytes:
         """``name``'s spec carrying configuration state ``config`` (for its respawn)."""
@@ -376,9 +377,6 @@ class Launcher:
         node = await component.attach(self._bridge, self.namespace, routed)
         if component.node_name in self._log_levels:
             node.set_log_level(self._log_levels[component.node_name])
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.aclose()
 
     async def aclose(self) -> None:
         """Shut the system down (what leaving ``async with`` does): stop the Monitor first (no

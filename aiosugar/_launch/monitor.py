@@ -7,6 +7,7 @@ from collections.abc import Callable
 from std_msgs.msg import UInt64
 
 from aiosugar._component.relay import BRIDGE_BACKLOG, BRIDGE_MATCH_TIMEOUT_S, BRIDGE_QOS, BridgeLink
+from aiosugar._core.resources import AsyncResource
 from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
@@ -28,7 +29,7 @@ def bridge_event(route: BridgeRoute) -> Event:
                  name=f"{event.name}@{route.component}")
 
 
-class Monitor(Owner):
+class Monitor(Owner, AsyncResource):
     """Runs the Monitor's part of a routing plan on a node named ``monitor``: system actions,
     the Launcher's actions (same loop: an in-process hand-off), and one ``BridgeLink`` per bridge
     topic that forwards a callable event's triggers to its component until it is done with them
@@ -80,13 +81,6 @@ class Monitor(Owner):
         """``name`` will not come back (given up on, or no respawn): its triggers are dropped."""
         for link in self.links.get(name, ()):
             link.gone()
-
-    async def __aenter__(self) -> Monitor:
-        await self.start()
-        return self
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.aclose()
 
     async def start(self) -> None:
         """Start the Monitor's engine (its events are evaluated and their actions run from now)."""

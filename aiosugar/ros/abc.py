@@ -11,6 +11,8 @@ from abc import ABC, abstractmethod
 from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
 from typing import Any, Protocol
 
+from .._core.resources import AsyncResource
+
 #: A message handler run on the loop: ``def`` (called inline) or ``async def`` (awaited in order).
 MessageHandler = Callable[[Any], Awaitable[None] | None]
 #: A service handler run on the loop: takes the request, returns the response (``def`` or ``async def``).
@@ -293,7 +295,7 @@ class LifecycleNode(RosNode):
         return await self.change_state("shutdown")
 
 
-class RosBridge(ABC):
+class RosBridge(AsyncResource):
     """One per process: owns the ROS context and the executor thread, hands work to the loop."""
 
     @abstractmethod
@@ -311,10 +313,3 @@ class RosBridge(ABC):
     def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None) -> LifecycleNode:
         """A lifecycle node; ``hooks`` has the transition hooks (``on_configure``, ``on_activate``,
         ``on_deactivate``, ``on_cleanup``, ``on_shutdown``, ``on_error``; ``def`` or ``async def``)."""
-
-    async def __aenter__(self) -> RosBridge:
-        await self.start()
-        return self
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.aclose()
