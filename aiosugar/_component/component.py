@@ -4,9 +4,10 @@ A component is declared in a recipe and gets its ROS node only when it is attach
 (``await component.attach(bridge)``), so the same declaration can run in this process or, later,
 in a child process. Its lifecycle runs on the loop: the hooks below are the lifecycle node's
 transition callbacks, and subclasses extend them through ``custom_on_*`` (``def`` or ``async def``).
-User code that is ``async def`` is awaited on the loop; user code that is ``def`` (the
-``custom_on_*`` hooks, the ``timed`` step, ``_execute_once``) runs in a worker thread, so a slow
-sync hook (loading a model) never stops the loop, the health heartbeat included.
+User code follows the rule for work (``aiosugar._core.callables.call_work``): ``async def`` is
+awaited on the loop; ``def`` (the ``custom_on_*`` hooks, the ``timed`` step, ``_execute_once``,
+the main service and action callbacks, ``execute_method`` calls) runs in a worker thread, so a
+slow sync hook (loading a model) never stops the loop, the health heartbeat included.
 """
 
 from __future__ import annotations

@@ -6,8 +6,9 @@ each kind has one rule, stated and implemented by one function here:
 - **handlers** (``handler_runs_inline``): message handlers (``RosNode.subscribe``) and service
   handlers (``RosNode.serve``). A ``def`` handler is called inline on the loop, in the bridge's
   hand-off; an ``async def`` handler is awaited on the loop in a task the bridge owns.
-- **hooks** (``call_hook``): a lifecycle node's transition hooks and callable event conditions.
-  The hook is called inline on the loop; an awaitable it returns is awaited on the loop.
+- **hooks** (``call_hook``): a lifecycle node's transition hooks, callable event conditions and
+  loop timer callbacks (``RosNode.timer``). The hook is called inline on the loop; an awaitable
+  it returns is awaited on the loop.
 - **work** (``call_work``): actions (of events, fallbacks and ``execute``), a component's user
   methods (``custom_on_*``, the ``timed`` step, ``_execute_once``, ``execute_method`` calls, the
   main service callback) and action server goals. ``async def`` is awaited on the loop; ``def``
@@ -53,8 +54,9 @@ def handler_runs_inline(handler: Callable[..., Any]) -> bool:
 
 
 async def call_hook(hook: Callable[..., Any], *args: Any) -> Any:
-    """The rule for hooks (lifecycle transition hooks, callable event conditions): ``hook(*args)``
-    is called inline on the loop, and an awaitable it returns is awaited on the loop.
+    """The rule for hooks (lifecycle transition hooks, callable event conditions, loop timer
+    callbacks): ``hook(*args)`` is called inline on the loop, and an awaitable it returns is
+    awaited on the loop.
 
     A caller on a hot path may do the same without this coroutine: call the hook, and await the
     result only when ``is_pending(result)``.
