@@ -190,7 +190,7 @@ class BaseComponent(Owner):
         self._runs = RunWaiters()
 
     async def detach(self) -> None:
-        """Alias of ``aclose`` (the component's shutdown under its earlier name)."""
+        """Alias of ``aclose``: the same shutdown, under the name callers of ``attach`` know."""
         await self.aclose()
 
     def watches(self, event: Event) -> bool:
