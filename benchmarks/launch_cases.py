@@ -282,7 +282,7 @@ async def time_launcher(components: int) -> dict[str, Any]:
     processes; their resident memory and CPU seconds once ACTIVE; the seconds the exit took."""
     launcher = launch_recipe.bringup_recipe(components)
     started = time.monotonic()
-    await launcher.__aenter__()
+    await launcher.start()
     try:
         up = time.monotonic() - started
         children, servers = procfs.component_processes(os.getpid())
@@ -290,7 +290,7 @@ async def time_launcher(components: int) -> dict[str, Any]:
         server_cpu = procfs.values(servers, procfs.cpu_ticks)
     finally:
         stopping = time.monotonic()
-        await launcher.__aexit__(None, None, None)
+        await launcher.aclose()
     return {"up_s": up, "down_s": time.monotonic() - stopping, "rss_kib": rss, "cpu_ticks": cpu,
             "fork_server_cpu_ticks": sum(server_cpu)}
 

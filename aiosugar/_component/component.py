@@ -4,9 +4,10 @@ A component is declared in a recipe and gets its ROS node only when it is attach
 (``await component.attach(bridge)``), so the same declaration can run in this process or, later,
 in a child process. Its lifecycle runs on the loop: the hooks below are the lifecycle node's
 transition callbacks, and subclasses extend them through ``custom_on_*`` (``def`` or ``async def``).
-User code that is ``async def`` is awaited on the loop; user code that is ``def`` (the
-``custom_on_*`` hooks, the ``timed`` step, ``_execute_once``) runs in a worker thread, so a slow
-sync hook (loading a model) never stops the loop, the health heartbeat included.
+User code follows the rule for work (``aiosugar._core.callables.call_work``): ``async def`` is
+awaited on the loop; ``def`` (the ``custom_on_*`` hooks, the ``timed`` step, ``_execute_once``,
+the main service and action callbacks, ``execute_method`` calls) runs in a worker thread, so a
+slow sync hook (loading a model) never stops the loop, the health heartbeat included.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import functools
-import inspect
 import logging
 import re
 from collections.abc import AsyncIterator, Callable, Iterable
@@ -31,6 +31,7 @@ from aiosugar._component.fallbacks import ComponentFallbacks, FallbackRunner, Fa
 from aiosugar._component.parameters import ConfigParameters
 from aiosugar._component.relay import BridgeInbox, is_bridge_event
 from aiosugar._component.status import Status, StatusPublisher
+from aiosugar._core.callables import call_work
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import bounded
@@ -38,6 +39,7 @@ from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import EventRun, Trigger
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import Topic
 from aiosugar._engine.waiters import RunWaiters
 from aiosugar.ros.abc import RosBridge, Subscription
@@ -47,7 +49,7 @@ from aiosugar.ros.types import resolve_type
 
 log = logging.getLogger("aiosugar.component")
 
-class BaseComponent:
+class BaseComponent(Owner):
     """A lifecycle node with inputs (subscribed on activation), outputs (``publishers_dict``),
     events routed to it, a ``timed`` step and the ``execute_method`` service.
 
@@ -168,12 +170,13 @@ class BaseComponent:
                 alive=lambda: self.lifecycle_state not in _NO_FALLBACKS)
         return self.node
 
-    async def detach(self) -> None:
-        """Shut the component down (if it still runs) and destroy its node."""
+    async def aclose(self) -> None:
+        """Shut the component down (if it still runs) and destroy its node; it may be attached
+        again. Closing a component that is not attached does nothing."""
         if self.node is None:
             return
         if self._fallback_runner is not None:
-            await self._fallback_runner.close()
+            await self._fallback_runner.aclose()
         for transition in list(self._transitions):  # a hung configure must not hold the shutdown
             transition.cancel()
         await asyncio.gather(*self._transitions, return_exceptions=True)
@@ -181,10 +184,14 @@ class BaseComponent:
             await self.node.shutdown()
         if self._health is not None:
             self._health.close()
-        self.node.destroy()
+        self.node.close()
         self.node = self._health = self._parameters = None
         self._runs.fail_all(EngineStoppedError(f"component '{self.node_name}' was shut down"))
         self._runs = RunWaiters()
+
+    async def detach(self) -> None:
+        """Alias of ``aclose``: the same shutdown, under the name callers of ``attach`` know."""
+        await self.aclose()
 
     def watches(self, event: Event) -> bool:
         """True when ``event`` is added or routed to this component (active or not)."""
@@ -213,7 +220,7 @@ class BaseComponent:
     @property
     def fallbacks_state(self) -> FallbacksState:
         """Where the fallbacks are: given up or not, running or not, the recent attempts (those of
-        the last attachment after ``detach``)."""
+        the last attachment after ``aclose``)."""
         if self._fallback_runner is None:
             return FallbacksState(gave_up=False, running=False, attempts=())
         return self._fallback_runner.state
@@ -284,7 +291,7 @@ class BaseComponent:
                                        unsubscribed=[event.topic.name for event in bridges])  # type: ignore[union-attr]
             for event, actions in events:
                 self._engine.add(event, actions)
-            await self._engine.__aenter__()
+            await self._engine.start()
             for event in bridges:  # subscribed once the engine runs: each trigger is fed to it
                 self._inboxes[event.id] = BridgeInbox(node, event.topic, self._engine.feed)  # type: ignore[arg-type]
         self._start_run_type()
@@ -316,7 +323,7 @@ class BaseComponent:
             self._main_service = None
         if self._main_action is not None:
             action_server, self._main_action = self._main_action, None
-            await action_server.close()
+            await action_server.aclose()
 
     async def on_deactivate(self, _previous: Any) -> bool | None:
         await self._stop_running()
@@ -330,16 +337,13 @@ class BaseComponent:
         return await self._user("custom_on_shutdown")
 
     async def _user(self, name: str) -> Any:
-        """Run the user method ``name`` (no arguments): ``async def`` awaited on the loop, ``def``
-        in a worker thread (a sync method that returns an awaitable has it awaited on the loop).
-        A method not overridden costs nothing. On cancellation a sync method's thread is
-        abandoned: it finishes on its own."""
+        """Run the user method ``name`` (no arguments) by the rule for work (``call_work``:
+        ``async def`` on the loop, ``def`` in a worker thread). A method not overridden costs
+        nothing."""
         method = getattr(self, name)
         if getattr(type(self), name) is getattr(BaseComponent, name):
             return None
-        if inspect.iscoroutinefunction(method):
-            return await method()
-        return await _maybe_await(await anyio.to_thread.run_sync(method, abandon_on_cancel=True))
+        return await call_work(method)
 
     async def _stop_running(self) -> None:
         await self._stop_run_type()
@@ -347,7 +351,7 @@ class BaseComponent:
             inbox.stop()  # nothing more is fed; runs the engine cuts short are still acknowledged
         if self._engine is not None:
             engine, self._engine = self._engine, None
-            await engine.__aexit__(None, None, None)
+            await engine.aclose()
         inboxes, self._inboxes = self._inboxes, {}
         for inbox in inboxes.values():
             inbox.close()
@@ -399,12 +403,9 @@ class BaseComponent:
             await self._user("_execute_once")
 
     async def _on_main_request(self, request: Any) -> Any:
-        """The main service: ``main_service_callback`` (``async def`` on the loop, ``def`` in a thread)."""
+        """The main service: ``main_service_callback`` by the rule for work (``call_work``)."""
         response = self.main_srv_type.Response()
-        if inspect.iscoroutinefunction(self.main_service_callback):
-            result = await self.main_service_callback(request, response)
-        else:
-            result = await anyio.to_thread.run_sync(self.main_service_callback, request, response)
+        result = await call_work(self.main_service_callback, (request, response))
         return response if result is None else result
 
     # -- what subclasses override --------------------------------------------------------------
@@ -667,10 +668,6 @@ async def _applied(retype: asyncio.Future[bool] | None) -> bool:
 def _one_line(error: BaseException) -> str:
     text = str(error).strip()
     return f"{type(error).__name__}: {text.splitlines()[0]}" if text else type(error).__name__
-
-
-async def _maybe_await(value: Any) -> Any:
-    return await value if inspect.isawaitable(value) else value
 
 
 def _topics(topics: Iterable[Topic] | None, what: str) -> list[Topic]:

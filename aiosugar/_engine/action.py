@@ -7,6 +7,7 @@ import inspect
 from collections.abc import Awaitable, Callable, Mapping
 from typing import Any
 
+from aiosugar._core.callables import is_async
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import MissingTriggerData
 from aiosugar._engine.conditions import MsgPath, resolve_path
@@ -36,7 +37,7 @@ class Action:
             raise ValueError(f"action '{self.name}': timeout must be a positive number of seconds, "
                              f"not {timeout!r}")
         self.timeout = timeout
-        self.is_async = _is_async(method)
+        self.is_async = is_async(method)
         #: the dynamic arguments, in argument order: (position or keyword, topic name, path, the
         #: MsgPath), resolved once here rather than per run
         self._fills: tuple[tuple[int | str, str, tuple[str | int, ...], MsgPath], ...] = tuple(
@@ -80,14 +81,6 @@ class Action:
         return f"Action({self.name})"
 
 
-def _is_async(method: Callable[..., Any]) -> bool:
-    while isinstance(method, functools.partial):
-        method = method.func
-    if inspect.iscoroutinefunction(method):
-        return True
-    return not inspect.isroutine(method) and inspect.iscoroutinefunction(type(method).__call__)
-
-
 def _qualified_name(method: Callable[..., Any]) -> str:
     while isinstance(method, functools.partial):
         method = method.func
@@ -96,7 +89,7 @@ def _qualified_name(method: Callable[..., Any]) -> str:
 
 class SystemAction(Action):
     """An action that needs a ROS node: ``prepare(node)`` creates its entities and returns the
-    coroutine function to run (the owner's engine does this when the action is added)."""
+    coroutine function to run (``ActionBinder`` does this once per owner)."""
 
     def __init__(self, name: str, prepare: Callable[[RosNode], Callable[..., Awaitable[Any]]],
                  *, timeout: float | None = None) -> None:
@@ -111,3 +104,32 @@ class SystemAction(Action):
 
     async def _unbound(self) -> None:
         raise TypeError(f"system action '{self.name}' was run without being bound to a node")
+
+
+class ActionBinder:
+    """Binds the actions one owner runs to that owner: the one place an action meets its owner.
+
+    Actions are declared without an owner (in a recipe, in a component's fallbacks); whoever runs
+    one binds it first. ``rebind`` (optional) is the owner's own binding, applied first: the
+    launcher's binds ``shutdown`` to itself and a component process's lifecycle actions and
+    method calls to that process; it returns the action unchanged when it has nothing to bind.
+    Then a ``SystemAction`` is bound to the owner's ``node`` (``SystemAction.on``), once per
+    action: its ROS entities are created at that first binding and every later binding, and so
+    every run, reuses them. Any other action runs as declared.
+    """
+
+    def __init__(self, node: RosNode | None, rebind: Callable[[Action], Action] | None = None) -> None:
+        self._node = node
+        self._rebind = rebind
+        self._bound: dict[SystemAction, Action] = {}
+
+    def __call__(self, action: Action) -> Action:
+        """``action`` as this owner runs it; ``TypeError`` for a system action without a node."""
+        if self._rebind is not None:
+            action = self._rebind(action)
+        if not isinstance(action, SystemAction):
+            return action
+        bound = self._bound.get(action)
+        if bound is None:
+            bound = self._bound[action] = action.on(self._node)
+        return bound

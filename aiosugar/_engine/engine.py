@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import functools
-import inspect
 import json
 import logging
 import time
@@ -23,15 +22,18 @@ from typing import Any
 import anyio
 from anyio.abc import TaskGroup
 
+from aiosugar._core.callables import is_pending
 from aiosugar._core.deadline import Deadline
 from aiosugar._core.exceptions import EngineStoppedError
 from aiosugar._core.log import RateLimitedLog
+from aiosugar._core.resources import AsyncResource
 from aiosugar._core.ticks import Ticker
-from aiosugar._engine.action import Action, SystemAction
+from aiosugar._engine.action import Action, ActionBinder
 from aiosugar._engine.blackboard import Blackboard, Entry
 from aiosugar._engine.events import Event
 from aiosugar._engine.listeners import RunListeners
 from aiosugar._engine.outcomes import ActionOutcome, EventRun, EventStats, Trigger
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.runner import EventRunner, run_action
 from aiosugar._engine.topics import Topic, resolve_name
 from aiosugar._engine.waiters import RunWaiters
@@ -128,7 +130,7 @@ class _Ticker:
         return running
 
 
-class EventEngine:
+class EventEngine(Owner, AsyncResource):
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
@@ -136,12 +138,14 @@ class EventEngine:
     saves that CPU on high-rate events); without one, feed messages yourself with
     ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
-    Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
+    Leaving ``async with`` (``aclose``) cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
     TTLs (deadline timers sleep on the loop's clock, so a replaced clock should advance like it,
     e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
     and ``on_discard`` with every trigger a busy policy dropped or replaced (on the loop; they must
     not block). ``unsubscribed``: topic keys the engine does not subscribe to (the caller feeds them).
+    Actions are bound to this owner when added or executed (``ActionBinder``: system actions to
+    ``node``, once each; ``rebind`` is the owner's own binding, applied first).
 
     A deadline event (``Event(topic.silent_for(s))``) is armed when the engine starts (or when it
     is added to a running engine): it fires once ``s`` seconds after the last message of the topic,
@@ -156,7 +160,8 @@ class EventEngine:
                  clock: Callable[[], float] = time.monotonic,
                  on_run: Callable[[EventRun], None] | None = None,
                  on_discard: Callable[[Trigger], None] | None = None,
-                 unsubscribed: Iterable[str] = ()) -> None:
+                 unsubscribed: Iterable[str] = (),
+                 rebind: Callable[[Action], Action] | None = None) -> None:
         if sync_workers < 1:
             raise ValueError(f"sync_workers must be >= 1, not {sync_workers}")
         self.node = node
@@ -184,7 +189,8 @@ class EventEngine:
         self._on_discard = on_discard
         #: topic keys the engine does not subscribe to: whoever made it feeds them
         self._unsubscribed = frozenset(unsubscribed)
-        self._bound: dict[SystemAction, Action] = {}
+        #: every action added or executed runs as this binds it (see ``ActionBinder``)
+        self._bind = ActionBinder(node, rebind)
         self._trace: Any = None
 
     # -- declaration -------------------------------------------------------------------------
@@ -197,7 +203,7 @@ class EventEngine:
         for action in actions:
             if not isinstance(action, Action):
                 raise TypeError(f"event '{event.name}': expected Action objects, not {action!r}")
-        actions = [self._own(action) for action in actions]
+        actions = [self._bind(action) for action in actions]
         known = self._watches.get(event.id)
         keys = known.keys if known else {topic.name: self._register(topic) for topic in event.topics()}
         arg_topics = [(topic, self._register(topic)) for action in actions for topic in action.topics()
@@ -218,14 +224,6 @@ class EventEngine:
         if self._tg is not None:
             self._activate(watch)
 
-    def _own(self, action: Action) -> Action:
-        """System actions run on this engine's node: bind them once (their entities are made now)."""
-        if not isinstance(action, SystemAction):
-            return action
-        if action not in self._bound:
-            self._bound[action] = action.on(self.node)
-        return self._bound[action]
-
     def _register(self, topic: Topic) -> str:
         key = topic.key(self._namespace, self._node_name)
         known = self._topics.setdefault(key, topic)
@@ -239,7 +237,9 @@ class EventEngine:
 
     # -- lifecycle ---------------------------------------------------------------------------
 
-    async def __aenter__(self) -> EventEngine:
+    async def start(self) -> None:
+        """Subscribe, arm the events and start running actions; ``RuntimeError`` if it runs already.
+        A start that fails stops what it started (``aclose``) and raises the failure."""
         if self._host is not None:
             raise RuntimeError(f"engine {self.owner} is already running")
         ready: asyncio.Future[None] = asyncio.get_running_loop().create_future()
@@ -248,9 +248,8 @@ class EventEngine:
         try:
             await ready
         except BaseException:
-            await self.__aexit__(None, None, None)
+            await self.aclose()
             raise
-        return self
 
     async def _run(self, ready: asyncio.Future[None]) -> None:
         """The engine task: hosts the task group of action runs; stops the tickers when it ends."""
@@ -268,7 +267,7 @@ class EventEngine:
                 ready.set_result(None)
                 await anyio.sleep_forever()
         except BaseException as exc:
-            if not ready.done():  # failed while starting: __aenter__ raises it
+            if not ready.done():  # failed while starting: start() raises it
                 ready.set_exception(exc)
             elif not isinstance(exc, asyncio.CancelledError):
                 log.exception("%s: the engine task failed; its events no longer run", self.owner)
@@ -279,7 +278,10 @@ class EventEngine:
             if running:
                 await asyncio.wait(running)
 
-    async def __aexit__(self, *exc_info: Any) -> None:
+    async def aclose(self) -> None:
+        """Stop: cancel running actions and wait up to ``shutdown_grace`` s for them; waiters of
+        ``wait_for`` get ``EngineStoppedError``; a failure of the engine task is raised here.
+        Closing an engine that is not running does nothing."""
         host, self._host = self._host, None
         if host is None:  # never started (or already stopped): nothing to stop
             return
@@ -434,7 +436,8 @@ class EventEngine:
         runner.submit(Trigger(watch.event, self._with_arg_topics(watch, data, now), {}, now))
 
     def _poll(self, watch: _Watch) -> None:
-        """One tick of a callable event: a sync callable is evaluated now, an async one in a task."""
+        """One tick of a callable event, by the rule for hooks (``call_hook``) without its
+        coroutine: the callable is called now, and a pending result is awaited in a task."""
         call = watch.event.callable
         assert call is not None
         watch.stats.evaluations += 1
@@ -443,7 +446,7 @@ class EventEngine:
         except Exception as exc:
             self._polled(watch, None, exc)
             return
-        if inspect.isawaitable(value):
+        if is_pending(value):
             watch.polling = asyncio.get_running_loop().create_task(
                 self._await_poll(watch, value), name=f"aiosugar-poll:{watch.event.name}")
         else:
@@ -497,7 +500,7 @@ class EventEngine:
 
     async def execute(self, action: Action, data: Mapping[str, Any] | None = None) -> ActionOutcome:
         """Run ``action`` now (not through an event), with ``data`` for its dynamic arguments."""
-        outcome = await run_action(self._own(action), data or {}, self._limiter, self.owner)
+        outcome = await run_action(self._bind(action), data or {}, self._limiter, self.owner)
         self._traced(outcome, None)
         return outcome
 
@@ -524,6 +527,7 @@ class EventEngine:
             f"event '{event.name}' did not run within {timeout} s ({self._watches[event.id].stats})"))
 
     def watches(self, event: Event) -> bool:
+        """True when ``event`` was added to this engine."""
         return event.id in self._watches
 
     def stats(self, event: Event) -> EventStats:

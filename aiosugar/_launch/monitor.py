@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
 
 from std_msgs.msg import UInt64
 
 from aiosugar._component.relay import BRIDGE_BACKLOG, BRIDGE_MATCH_TIMEOUT_S, BRIDGE_QOS, BridgeLink
+from aiosugar._core.resources import AsyncResource
 from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
+from aiosugar._engine.outcomes import EventRun
+from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import Topic
 from aiosugar._launch.routing import MONITOR_NODE, BridgeRoute, RoutingPlan
 from aiosugar.ros.abc import RosBridge
@@ -26,15 +29,20 @@ def bridge_event(route: BridgeRoute) -> Event:
                  name=f"{event.name}@{route.component}")
 
 
-class Monitor:
+class Monitor(Owner, AsyncResource):
     """Runs the Monitor's part of a routing plan on a node named ``monitor``: system actions,
     the Launcher's actions (same loop: an in-process hand-off), and one ``BridgeLink`` per bridge
     topic that forwards a callable event's triggers to its component until it is done with them
-    (see ``aiosugar._component.relay``)."""
+    (see ``aiosugar._component.relay``). ``rebind`` is the launcher's binding of the actions it
+    runs (see ``ActionBinder``), applied to every action of the Monitor's engine."""
 
-    def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "") -> None:
+    def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "",
+                 rebind: Callable[[Action], Action] | None = None) -> None:
         self.node = bridge.create_node(MONITOR_NODE, namespace)
-        self.engine = EventEngine(self.node)
+        self.engine = EventEngine(self.node, rebind=rebind)
+        #: the events whose actions the Monitor or the launcher run (a callable event whose only
+        #: Monitor action is its bridge signal is not among them: its actions run in a component)
+        self._runs_actions = {route.event.id for route in (*plan.monitor, *plan.launcher)}
         #: component name → the links forwarding triggers to it
         self.links: dict[str, list[BridgeLink]] = {}
         for route in (*plan.monitor, *plan.launcher):
@@ -48,6 +56,16 @@ class Monitor:
         self.engine.add(route.event, Action(link.signal, name=f"bridge({route.topic})"))
         link.stats = self.engine.stats(route.event)  # the event's counters in the Monitor
         self.links.setdefault(route.component, []).append(link)
+
+    def watches(self, event: Event) -> bool:
+        """True when the Monitor or the launcher run actions of ``event``."""
+        return event.id in self._runs_actions
+
+    async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
+        """The next run of ``event``'s actions by the Monitor or the launcher."""
+        if not self.watches(event):
+            raise ValueError(f"event '{event.name}' is not watched by the Monitor")
+        return await self.engine.wait_for(event, timeout)
 
     def component_down(self, name: str) -> None:
         """``name``'s process died (it is being respawned): its triggers wait, by busy policy."""
@@ -64,17 +82,18 @@ class Monitor:
         for link in self.links.get(name, ()):
             link.gone()
 
-    async def __aenter__(self) -> Monitor:
-        await self.engine.__aenter__()
-        return self
+    async def start(self) -> None:
+        """Start the Monitor's engine (its events are evaluated and their actions run from now)."""
+        await self.engine.start()
 
-    async def __aexit__(self, *exc_info: Any) -> None:
+    async def aclose(self) -> None:
+        """Stop the engine, close the bridge links and the Monitor's node, whatever fails first."""
         try:
-            await self.engine.__aexit__(*exc_info)
+            await self.engine.aclose()
         finally:
             try:
                 for links in self.links.values():
                     for link in links:
                         await link.aclose()
             finally:
-                self.node.destroy()
+                self.node.close()

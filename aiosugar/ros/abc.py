@@ -11,6 +11,8 @@ from abc import ABC, abstractmethod
 from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
 from typing import Any, Protocol
 
+from .._core.resources import AsyncResource
+
 #: A message handler run on the loop: ``def`` (called inline) or ``async def`` (awaited in order).
 MessageHandler = Callable[[Any], Awaitable[None] | None]
 #: A service handler run on the loop: takes the request, returns the response (``def`` or ``async def``).
@@ -111,8 +113,11 @@ class ActionClient(Protocol):
 class ActionServer(Protocol):
     """An action server made by ``RosNode.action_server``."""
 
-    async def close(self) -> None:
+    async def aclose(self) -> None:
         """Stop taking goals, cancel the running ones and destroy the server."""
+
+    async def close(self) -> None:
+        """Alias of ``aclose`` (the name the README documents)."""
 
 
 class LifecycleState(Protocol):
@@ -206,7 +211,8 @@ class RosNode(ABC):
 
     @abstractmethod
     def action_server(self, action_type: Any, name: str, execute: Callable[[Any], Any]) -> ActionServer:
-        """Serve an action whose goals run ``execute(goal_handle)`` on the loop (``await server.close()``)."""
+        """Serve an action whose goals run ``execute(goal_handle)`` on the loop; ``await
+        server.aclose()`` ends it."""
 
     @abstractmethod
     async def send_goal(self, client: ActionClient, goal: Any, *, timeout: float | None = 5.0) -> GoalHandle:
@@ -244,7 +250,13 @@ class RosNode(ABC):
         """The current time of this node's clock as a ``builtin_interfaces/Time`` message."""
 
     @abstractmethod
-    def destroy(self) -> None: ...
+    def close(self) -> None:
+        """Destroy the node and its entities (sync: nothing to await); its subscriptions end and
+        handlers still running are cancelled."""
+
+    def destroy(self) -> None:
+        """Alias of ``close`` (the name the README documents)."""
+        self.close()
 
 
 class LifecycleNode(RosNode):
@@ -283,7 +295,7 @@ class LifecycleNode(RosNode):
         return await self.change_state("shutdown")
 
 
-class RosBridge(ABC):
+class RosBridge(AsyncResource):
     """One per process: owns the ROS context and the executor thread, hands work to the loop."""
 
     @abstractmethod
@@ -301,10 +313,3 @@ class RosBridge(ABC):
     def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None) -> LifecycleNode:
         """A lifecycle node; ``hooks`` has the transition hooks (``on_configure``, ``on_activate``,
         ``on_deactivate``, ``on_cleanup``, ``on_shutdown``, ``on_error``; ``def`` or ``async def``)."""
-
-    async def __aenter__(self) -> RosBridge:
-        await self.start()
-        return self
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.aclose()
