@@ -4,11 +4,11 @@ of ``aiosugar._core.ticks``."""
 from __future__ import annotations
 
 import asyncio
-import inspect
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 
 from .._core import ticks as _grid
+from .._core.callables import call_hook
 from .._core.checks import is_positive_finite
 from .abc import Timer
 
@@ -48,9 +48,7 @@ class LoopTimer(Timer):
             async for _ in ticks(self.period, self._name):
                 self._in_callback = True
                 try:
-                    result = self._callback()
-                    if inspect.isawaitable(result):
-                        await result
+                    await call_hook(self._callback)
                 except Exception:
                     log.exception("%s callback raised; the timer keeps running", self._name)
                 finally:
