@@ -8,6 +8,11 @@ User code follows the rule for work (``aiosugar._core.callables.call_work``): ``
 awaited on the loop; ``def`` (the ``custom_on_*`` hooks, the ``timed`` step, ``_execute_once``,
 the main service and action callbacks, ``execute_method`` calls) runs in a worker thread, so a
 slow sync hook (loading a model) never stops the loop, the health heartbeat included.
+
+This module is longer than most because it is one class whose public surface is Sugarcoat's
+``BaseComponent`` (lifecycle hooks, run types, lifecycle actions, config changes): the parts that
+are not that object's own state live in modules of their own (parameters, status, fallbacks,
+execute_method, relay, typed config).
 """
 
 from __future__ import annotations

@@ -7,6 +7,11 @@ of the engine's task group, so a slow action never delays evaluation. Deadline e
 (``topic.silent_for``) are forward-only deadlines on the loop (``aiosugar._core.deadline``),
 pushed by the topic's messages. Callable events are polled by one loop timer per check rate
 (``_Ticker``, on the tick grid of ``aiosugar._core.ticks``), not one task per event.
+
+This module is longer than most because the engine's evaluation path (feed → blackboard → index →
+condition → trigger) is kept in one place on purpose: it is the hot path, and its single-writer
+argument is easiest to check when every write to an event's state is in this file. Running an
+event's actions is in ``runner``, the blackboard in ``blackboard``, the outcomes in ``outcomes``.
 """
 
 from __future__ import annotations

@@ -1,10 +1,15 @@
 """The Launcher: declares the system (components, events, actions), routes it, brings it up.
 
 Components run in the launcher's process (``multiprocessing=False``) or one per child process
-(``multiprocessing=True``: ``python -m aiosugar._procs.child``, see ``aiosugar._procs.handle``). Either
+(``multiprocessing=True``: ``python -m aiosugar._procs.child``, see ``aiosugar._procs.handle``).
+Either
 way the recipe talks to them the same way: lifecycle actions, ``execute`` (through the
 component's ``execute_method`` handler, over the private control channel of a child) and ``wait_for``
 (through the runs a child reports on that channel).
+
+This module is longer than most because bringup and shutdown are one ordered sequence (routing,
+Monitor, processes, attach, activate, name check; the reverse on the way down) that reads best in
+one place; supervision, respawn, liveness and remote runs live in ``aiosugar._procs``.
 """
 
 from __future__ import annotations
