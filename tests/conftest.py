@@ -20,9 +20,29 @@ from aiosugar.testing import claim_domain
 _CLAIM = claim_domain()
 os.environ.update(_CLAIM.env())
 
-PEERS = Path(__file__).parent / "peers"
+PEERS = Path(__file__).parent / "_support" / "peers"
 _READY_TIMEOUT_S = 30.0
 _STOP_TIMEOUT_S = 5.0
+
+
+#: tests that start ROS processes besides this one (peers, component processes, recipes run as
+#: scripts): ``pytest -m "not processes"`` is the fast subset that starts none
+_PROCESS_DIRS = ("procs", "scenarios")
+_PROCESS_FIXTURES = {"peer", "servers"}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark ``processes`` every test that starts another ROS process: those under
+    ``tests/procs/`` and ``tests/scenarios/``, those using the ``peer``/``servers`` fixtures, those
+    run with ``multiprocessing`` on, and those marked ``slow`` (multi-process scenarios)."""
+    root = Path(__file__).parent
+    for item in items:
+        parts = Path(str(item.path)).relative_to(root).parts
+        params = getattr(getattr(item, "callspec", None), "params", {})
+        if (parts[0] in _PROCESS_DIRS or _PROCESS_FIXTURES & set(getattr(item, "fixturenames", ()))
+                or params.get("multiprocessing") in (True, "multiprocess")
+                or item.get_closest_marker("slow") is not None):
+            item.add_marker(pytest.mark.processes)
 
 
 def pytest_report_header() -> str:
@@ -38,7 +58,7 @@ async def ros() -> AsyncIterator[object]:
 
 
 class Peer:
-    """A real ROS process of the tests (``tests/peers/<script>``), ended by PID."""
+    """A real ROS process of the tests (``tests/_support/peers/<script>``), ended by PID."""
 
     def __init__(self, script: str, *args: str) -> None:
         self.proc = subprocess.Popen(
