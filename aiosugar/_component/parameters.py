@@ -84,12 +84,17 @@ def parameter_values(config: Any, prefix: str = "") -> dict[str, Any]:
     return values
 
 
+def _kind_name(value: Any) -> str:
+    """The type of a parameter value as ROS names it: a list is an array."""
+    return "array" if isinstance(value, list | tuple) else type(value).__name__
+
+
 def _refusal(name: str, current: Any, value: Any) -> str | None:
     """Why ``value`` cannot replace the parameter value ``current`` of ``name`` by its type alone,
     or None."""
     if isinstance(current, list):
         if not isinstance(value, list):
-            return f"{name} takes an array, not a value of type {type(value).__name__}"
+            return f"{name} takes an array, not a value of type {_kind_name(value)}"
         # an empty array has no item type: the field's own type decides (``updated``)
         reasons = (_refusal(f"{name}[{index}]", current[0], item) for index, item in enumerate(value))
         return next((reason for reason in reasons if reason is not None), None) if current else None
@@ -97,7 +102,7 @@ def _refusal(name: str, current: Any, value: Any) -> str | None:
     fits = ((isinstance(value, kind) and (kind is bool or not isinstance(value, bool)))
             or (kind is float and isinstance(value, int) and not isinstance(value, bool)))
     if not fits:
-        return f"{name} takes a {kind.__name__}, not a value of type {type(value).__name__}"
+        return f"{name} takes a {kind.__name__}, not a value of type {_kind_name(value)}"
     if isinstance(value, float) and math.isnan(value):
         return f"{name} must be a number, not NaN"
     if isinstance(value, str) and len(value) > MAX_STRING_CHARS:
