@@ -57,7 +57,7 @@ def test_numbers_beyond_a_float_are_not_positive_finite() -> None:
 @pytest.mark.parametrize(("current", "value", "reason"), [
     (1.0, "fast", "takes a float, not a value of type str"),
     (1.0, True, "takes a float, not a value of type bool"),
-    (1.0, [1.0], "takes a float, not a value of type list"),
+    (1.0, [1.0], "takes a float, not a value of type array"),
     (1.0, math.nan, "must be a number, not NaN"),
     (1, 2.5, "takes a int, not a value of type float"),
     (True, 1, "takes a bool, not a value of type int"),
