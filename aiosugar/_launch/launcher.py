@@ -37,6 +37,7 @@ from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import EventRun
 from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import resolve_name
+from aiosugar._launch.inspection import Declaration
 from aiosugar._launch.monitor import Monitor, bridge_event
 from aiosugar._launch.routing import MONITOR_NODE, RoutingPlan, component_of, lifecycle_target, route
 from aiosugar._procs import shm as _shm
@@ -148,6 +149,13 @@ class Launcher(AsyncResource):
     def routing(self) -> RoutingPlan:
         """Who watches which event and runs which action (raises for what cannot be routed)."""
         return route(self._events_actions, self._components)
+
+    def _declaration(self) -> Declaration:
+        """What this launcher declares, as it stands (copies; nothing routed or started): what
+        ``aiosugar inspect`` reads with ``routing()``."""
+        return Declaration(self.namespace, tuple(self._components), frozenset(self._in_child),
+                           frozenset(c.node_name for c in self._to_activate),
+                           {event: tuple(actions) for event, actions in self._events_actions.items()})
 
     def on_process_fail(self, max_retries: int = 3, backoff: float = 0.5, stable_period: float = 30.0,
                         liveness_timeout: float | None = 5.0) -> None:
