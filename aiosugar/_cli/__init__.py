@@ -1,0 +1,7 @@
+"""The ``aiosugar`` command line (``python -m aiosugar``, console script ``aiosugar``).
+
+Private: the commands and their output are the interface, documented in ``docs/guides/cli.md``.
+``app`` holds the typer application and what every command shares (exit codes, ``--json``,
+errors); one module per command group registers its commands on it (``inspect``); ``recipes``
+loads a recipe's launcher; ``output`` prints. ``import aiosugar`` never imports this package.
+"""
