@@ -57,6 +57,7 @@ nav:
       - The bridge: guides/bridge.md
       - Components: guides/components.md
       - The Launcher: guides/launcher.md
+      - The command line: guides/cli.md
       - Resilience: guides/resilience.md
       - Testing: guides/testing.md
   - Reference:

@@ -4,6 +4,10 @@ A simulated battery drains on ``/battery`` (std_msgs/Float32, 20 Hz). The event
 ``battery.msg.data < 10.0`` (on change) fires the recipe's ``async def`` action with the level
 that triggered it; the demo prints what fired and exits. Runs on its own claimed ROS domain,
 loopback only.
+
+The module-level ``launcher`` is the recipe's system: ``aiosugar inspect examples/low_battery.py``
+prints its routing without starting ROS (the Monitor evaluates the event, the Launcher runs
+``notify``: flow 3).
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ import asyncio
 
 from std_msgs.msg import Float32
 
-from aiosugar import Action, Bridge, Event, EventEngine, Topic
+from aiosugar import Action, Event, Launcher, Topic, run
 from aiosugar.ros.domain import isolated_ros_env
 
 battery = Topic("battery", "Float32")
@@ -25,11 +29,14 @@ async def notify(level: float) -> str:
     return f"low battery: {level:.1f} %"
 
 
+launcher = Launcher()
+launcher.on(low_battery, Action(notify, args=(battery.msg.data,)))
+
+
 async def main() -> None:
-    async with Bridge() as ros:
-        node = ros.create_node("demo")
-        engine = EventEngine(node)
-        engine.add(low_battery, Action(notify, args=(battery.msg.data,)))
+    async with launcher:
+        assert launcher.monitor is not None
+        node = launcher.monitor.node  # the recipe's node in this process
         pub = node.publisher("battery", Float32, 10)
         level = 30.0
 
@@ -38,13 +45,12 @@ async def main() -> None:
             level -= 1.0
             pub.publish(Float32(data=level))
 
-        async with engine:
-            node.timer(0.05, drain)
-            run = await engine.wait_for(low_battery, timeout=25)
-        print(f"event '{run.event.name}' fired on /battery (data={run.data['battery'].data}) "
-              f"-> action {run.outcomes[0].action}(): {run.results[0]}", flush=True)
+        node.timer(0.05, drain)
+        fired = await launcher.wait_for(low_battery, timeout=25)
+    print(f"event '{fired.event.name}' fired on /battery (data={fired.data['battery'].data}) "
+          f"-> action {fired.outcomes[0].action}(): {fired.results[0]}", flush=True)
 
 
 if __name__ == "__main__":
     with isolated_ros_env():
-        asyncio.run(main())
+        run(main())
