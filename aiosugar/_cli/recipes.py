@@ -26,6 +26,7 @@ import importlib
 import importlib.util
 import inspect
 import os
+import reprlib
 import sys
 import traceback
 from dataclasses import dataclass
@@ -146,7 +147,7 @@ def _launcher_of(module: ModuleType, ref: RecipeRef) -> Launcher:
     if isinstance(value, Launcher):
         return value
     if not callable(value):
-        raise CliError(f"{where}: '{ref.attribute}' is a {type(value).__name__}, not a Launcher nor a "
+        raise CliError(f"{where}: '{ref.attribute}' ({type(value).__name__}) is not a Launcher nor a "
                        "function that returns one", EXIT_USAGE)
     _check_no_arguments(value, where, ref.attribute)
     try:
@@ -157,8 +158,8 @@ def _launcher_of(module: ModuleType, ref: RecipeRef) -> Launcher:
     except Exception as error:
         raise _failed(ref, f"'{ref.attribute}()' raised", error) from None
     if not isinstance(built, Launcher):
-        raise CliError(f"{where}: '{ref.attribute}()' returned a {type(built).__name__}, not a Launcher",
-                       EXIT_USAGE)
+        raise CliError(f"{where}: '{ref.attribute}()' returned {reprlib.repr(built)} "
+                       f"({type(built).__name__}), not a Launcher", EXIT_USAGE)
     return built
 
 
