@@ -74,7 +74,7 @@ def parse_recipe(text: str) -> RecipeRef:
     if not source:
         raise CliError(f"no recipe in '{text}': give a file (recipe.py[:NAME]) or a module "
                        "(package.module[:NAME])", EXIT_USAGE)
-    is_file = source.endswith(".py") or os.sep in source or Path(source).exists()
+    is_file = source.endswith(".py") or os.sep in source or Path(source).is_file()
     if not is_file and not all(part.isidentifier() for part in source.split(".")):
         raise CliError(f"recipe '{source}' is neither a file nor a module name", EXIT_USAGE)
     return RecipeRef(source, attribute, is_file)

@@ -148,7 +148,8 @@ def system_view(declaration: Declaration, plan: RoutingPlan) -> dict[str, Any]:
 
 
 def condition_text(trigger: Condition | Any) -> str:
-    """A condition as it reads in a recipe: ``battery.msg.data < 10.0``, ``a & (b | ~c)``."""
+    """A condition as a recipe writes it: ``battery.msg.data < 10.0``,
+    ``(a.msg.data > 1) & ~b.msg.data.is_in([1, 2])``."""
     if isinstance(trigger, Leaf):
         where = trigger.topic.name if not trigger.path else _path_text(trigger)
         if trigger.op is None:
@@ -165,8 +166,10 @@ def condition_text(trigger: Condition | Any) -> str:
 
 
 def _grouped(condition: Condition) -> str:
+    """A part of a compound condition, parenthesised as the recipe has to write it."""
     text = condition_text(condition)
-    return f"({text})" if isinstance(condition, AllOf | AnyOf) else text
+    compared = isinstance(condition, Leaf) and condition.op in _OPERATOR_TEXT
+    return f"({text})" if compared or isinstance(condition, AllOf | AnyOf) else text
 
 
 def _path_text(leaf: Leaf) -> str:

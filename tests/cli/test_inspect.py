@@ -392,3 +392,16 @@ def test_help_and_version() -> None:
     assert done.returncode == 0 and "inspect" in done.stdout
     done = run_cli("--version")
     assert (done.returncode, done.stdout.strip()) == (0, "aiosugar 0.1.0")
+
+
+def test_compound_conditions_read_as_a_recipe_writes_them() -> None:
+    from aiosugar import Topic
+    from aiosugar._launch.inspection import condition_text
+
+    level, docked, mode = Topic("level", "Float32"), Topic("docked", "Bool"), Topic("mode", "String")
+    condition = ((level.msg.data > 1) & (~docked.msg.data | mode.msg.data.contains("x"))
+                 & ~(level.msg.data < 0))
+    assert condition_text(condition) == ('(level.msg.data > 1) & ((docked.msg.data == False) | '
+                                         'mode.msg.data.contains("x")) & ~(level.msg.data < 0)')
+    either = level.msg.data.is_in([1.0, 2.0]) | docked
+    assert condition_text(either) == "level.msg.data.is_in([1.0, 2.0]) | docked"
