@@ -64,7 +64,7 @@ class RoutingPlan:
     bridges: list[BridgeRoute] = field(default_factory=list)
 
     def describe(self) -> str:
-        """A readable listing (what ``aiosugar inspect`` will print)."""
+        """A readable listing, one line per route (``aiosugar inspect`` prints it per event and action)."""
         lines = []
         for name, routes in self.components.items():
             lines += [f"component {name}: {_route_text(route)}" for route in routes]
