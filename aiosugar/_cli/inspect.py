@@ -7,6 +7,7 @@ The data is ``aiosugar._launch.inspection.system_view`` of the recipe's launcher
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 import typer
@@ -15,7 +16,7 @@ from rich.table import Table
 
 from aiosugar._cli.app import EXIT_FAILURE, EXIT_USAGE, CliError, JsonOption, app
 from aiosugar._cli.output import console, print_json, print_text
-from aiosugar._cli.recipes import RECIPE_MODULE, load_recipe
+from aiosugar._cli.recipes import DEFAULT_LOAD_TIMEOUT_S, RECIPE_MODULE, load_recipe
 
 _RECIPE_HELP = ("A recipe file (recipe.py) or module (package.module), with ':NAME' for an attribute other "
                 "than 'launcher': a Launcher, or a function without arguments that returns one.")
@@ -27,6 +28,8 @@ def inspect_command(
     json_output: JsonOption = False,
     mermaid: Annotated[bool, typer.Option("--mermaid",
                                           help="Print the routing as a Mermaid flowchart.")] = False,
+    timeout: Annotated[float, typer.Option("--timeout", help="Seconds the recipe gets to load (import "
+                                           "and build its launcher).")] = DEFAULT_LOAD_TIMEOUT_S,
 ) -> None:
     """Print a recipe's routing: its events, who runs each action, the flow it takes, the bridge topics.
 
@@ -35,7 +38,9 @@ def inspect_command(
     """
     if json_output and mermaid:
         raise CliError("--json and --mermaid cannot be combined: choose one", EXIT_USAGE)
-    view = recipe_view(recipe)
+    if not math.isfinite(timeout) or timeout <= 0:
+        raise CliError(f"--timeout must be a positive number of seconds, not {timeout:g}", EXIT_USAGE)
+    view = recipe_view(recipe, timeout)
     if json_output:
         print_json(view)
     elif mermaid:
@@ -44,11 +49,12 @@ def inspect_command(
         print_tables(view)
 
 
-def recipe_view(recipe: str) -> dict[str, Any]:
-    """The system view of the launcher ``recipe`` names, with a ``recipe`` key (``source:NAME``)."""
+def recipe_view(recipe: str, timeout: float | None = DEFAULT_LOAD_TIMEOUT_S) -> dict[str, Any]:
+    """The system view of the launcher ``recipe`` names (loaded within ``timeout`` s), with a
+    ``recipe`` key (``source:NAME``)."""
     from aiosugar._launch.inspection import system_view
 
-    loaded = load_recipe(recipe)
+    loaded = load_recipe(recipe, timeout)
     try:
         plan = loaded.launcher.routing()
     except (TypeError, ValueError) as error:

@@ -9,8 +9,10 @@
   without arguments (``def`` or ``async def``) that returns one.
 - What the recipe prints while it loads goes to stderr, so that stdout carries only the
   command's output (its JSON, for instance).
-- Loading declares; it starts nothing: no bridge, no rclpy context, no process (a recipe that
-  starts them at import does so itself, which ``aiosugar inspect`` does not guard against).
+- Loading declares; it starts nothing: no bridge, no rclpy context, no process. A recipe that
+  starts its system at import (outside its ``__main__`` block) would run on; loading is given
+  ``timeout`` seconds (``DEFAULT_LOAD_TIMEOUT_S``), after which it is interrupted and reported
+  with where it was.
 
 A file or module that is not there, a missing attribute (the module's Launchers named as close
 matches) or an attribute that is not a launcher is a ``CliError`` of ``EXIT_USAGE``; a recipe that
@@ -27,11 +29,14 @@ import importlib.util
 import inspect
 import os
 import reprlib
+import signal
 import sys
+import threading
 import traceback
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType, TracebackType
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from aiosugar._cli.app import EXIT_FAILURE, EXIT_USAGE, CliError, close_matches
@@ -43,6 +48,8 @@ if TYPE_CHECKING:
 DEFAULT_ATTRIBUTE = "launcher"
 #: the module name a recipe file is loaded under (anything but ``__main__``)
 RECIPE_MODULE = "__aiosugar_recipe__"
+#: seconds a recipe gets to load (import and build its launcher) unless told otherwise
+DEFAULT_LOAD_TIMEOUT_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -80,11 +87,43 @@ def parse_recipe(text: str) -> RecipeRef:
     return RecipeRef(source, attribute, is_file)
 
 
-def load_recipe(text: str) -> Recipe:
-    """The recipe ``text`` names, loaded, with its launcher (see the module docstring)."""
+def load_recipe(text: str, timeout: float | None = DEFAULT_LOAD_TIMEOUT_S) -> Recipe:
+    """The recipe ``text`` names, loaded within ``timeout`` seconds (None: no limit), with its
+    launcher (see the module docstring)."""
     ref = parse_recipe(text)
-    module = _load_file(ref) if ref.is_file else _import_module(ref)
-    return Recipe(ref, module, _launcher_of(module, ref))
+    try:
+        with _deadline(timeout):
+            module = _load_file(ref) if ref.is_file else _import_module(ref)
+            return Recipe(ref, module, _launcher_of(module, ref))
+    except _LoadTimeout as error:
+        where = "".join(["Traceback (most recent call last):\n", *_recipe_stack(error)])
+        raise CliError(f"recipe '{ref.source}' did not load within {timeout:g} s (interrupted where the "
+                       "traceback shows): does it start its system at import? Start it under "
+                       "'if __name__ == \"__main__\":'", EXIT_FAILURE, where) from None
+
+
+class _LoadTimeout(BaseException):
+    """Raised in the main thread when a recipe takes longer than its load timeout (a
+    ``BaseException``, so that the recipe's ``except Exception`` does not swallow it)."""
+
+
+@contextlib.contextmanager
+def _deadline(seconds: float | None) -> Iterator[None]:
+    """``_LoadTimeout`` in the main thread after ``seconds`` (SIGALRM; nothing off the main thread)."""
+    if seconds is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expire(signum: int, frame: Any) -> None:
+        raise _LoadTimeout()
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def _load_file(ref: RecipeRef) -> ModuleType:
@@ -180,17 +219,16 @@ def _check_no_arguments(fn: Any, where: str, attribute: str) -> None:
 
 
 def _failed(ref: RecipeRef, what: str, error: BaseException) -> CliError:
-    """The ``EXIT_FAILURE`` error of a recipe that raised: its traceback from its own frames on."""
-    tb = _recipe_frames(error.__traceback__)
-    detail = "".join(traceback.format_exception(type(error), error, tb))
+    """The ``EXIT_FAILURE`` error of a recipe that raised, with its traceback in the recipe's frames."""
+    lines = traceback.format_exception_only(type(error), error)
+    stack = _recipe_stack(error)
+    detail = "".join([*(["Traceback (most recent call last):\n", *stack] if stack else []), *lines])
     return CliError(f"recipe '{ref.source}' {what}: {type(error).__name__}: {error}", EXIT_FAILURE, detail)
 
 
-def _recipe_frames(tb: TracebackType | None) -> TracebackType | None:
-    """``tb`` without its leading frames of this module and of the import machinery."""
-    while tb is not None:
-        filename = tb.tb_frame.f_code.co_filename
-        if filename != __file__ and not filename.startswith("<frozen importlib"):
-            break
-        tb = tb.tb_next
-    return tb
+def _recipe_stack(error: BaseException) -> list[str]:
+    """The frames of ``error``'s traceback, formatted, without those of this module and of the
+    import machinery (what is left is the recipe's code and what it called)."""
+    frames = [frame for frame in traceback.extract_tb(error.__traceback__)
+              if frame.filename != __file__ and not frame.filename.startswith("<frozen importlib")]
+    return traceback.StackSummary.from_list(frames).format()

@@ -347,6 +347,40 @@ def test_a_recipe_that_fails_to_import_shows_its_traceback_and_exits_1(tmp_path:
     assert lines[-1] == f"aiosugar: recipe '{recipe}' failed to import: ZeroDivisionError: division by zero"
 
 
+def test_a_recipe_that_does_not_finish_loading_is_interrupted(tmp_path: Path) -> None:
+    recipe = write(tmp_path / "starts_at_import.py", '''
+        import time
+
+        from aiosugar import Launcher
+
+
+        def serve_forever():
+            try:
+                time.sleep(600)  # as a bringup at import would
+            except Exception:
+                pass
+
+
+        launcher = Launcher()
+        serve_forever()
+        ''')
+    done = run_cli("inspect", str(recipe), "--timeout", "0.5")
+    assert done.returncode == 1
+    lines = done.stderr.splitlines()
+    assert lines[0] == "Traceback (most recent call last):"
+    assert f'File "{recipe}", line 9, in serve_forever' in done.stderr
+    assert lines[-1] == (f"aiosugar: recipe '{recipe}' did not load within 0.5 s (interrupted where the "
+                         "traceback shows): does it start its system at import? Start it under "
+                         "'if __name__ == \"__main__\":'")
+
+
+@pytest.mark.parametrize("timeout", ["0", "-1", "nan"])
+def test_a_timeout_is_a_positive_number(six_flows: Path, timeout: str) -> None:
+    done = run_cli("inspect", str(six_flows), "--timeout", timeout)
+    assert done.returncode == 2
+    assert done.stderr.splitlines()[-1].startswith("aiosugar: --timeout must be a positive number")
+
+
 def test_a_recipe_that_cannot_be_routed_exits_1(tmp_path: Path) -> None:
     recipe = write(tmp_path / "unrouted.py", '''
         from aiosugar import Action, BaseComponent, Event, Launcher, Topic, component_action
