@@ -22,6 +22,7 @@ if TYPE_CHECKING:  # for type checkers: the same names as _EXPORTS (a test check
     from aiosugar._component.decorators import component_fallback as component_fallback
     from aiosugar._component.fallbacks import ComponentFallbacks as ComponentFallbacks
     from aiosugar._component.fallbacks import Fallback as Fallback
+    from aiosugar._core.logs import configure_logging as configure_logging
     from aiosugar._core.signals import run as run
     from aiosugar._engine.action import Action as Action
     from aiosugar._engine.conditions import Condition as Condition
@@ -78,6 +79,7 @@ _EXPORTS = {
     "Trigger": "._engine.outcomes",
     "component_action": "._component.decorators",
     "component_fallback": "._component.decorators",
+    "configure_logging": "._core.logs",
     "run": "._core.signals",
 }
 #: public submodules

@@ -14,6 +14,8 @@ import signal
 from collections.abc import Coroutine
 from typing import Any, TypeVar
 
+from aiosugar._core.logs import configure_default_logging
+
 log = logging.getLogger("aiosugar.launcher")
 
 T = TypeVar("T")
@@ -53,6 +55,7 @@ def run(main: Coroutine[Any, Any, T], *, debug: bool | None = None) -> T | None:
     """``asyncio.run(main)`` for a recipe: uvloop when installed, and SIGINT or SIGTERM stops
     ``main`` cleanly (see the module docstring). Returns ``main``'s result, or None when a
     signal stopped it; raises what ``main`` raises. Must be called from the main thread."""
+    configure_default_logging()
     try:
         import uvloop
 

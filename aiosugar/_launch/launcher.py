@@ -30,6 +30,7 @@ from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAc
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import BringupError, EngineStoppedError, NameConflictError, ProcessExitedError
 from aiosugar._core.log import LOG_LEVELS
+from aiosugar._core.logs import configure_default_logging, current_settings
 from aiosugar._core.resources import AsyncResource
 from aiosugar._core.signals import run
 from aiosugar._engine.action import Action
@@ -177,9 +178,11 @@ class Launcher(AsyncResource):
         plan = self.routing()  # every routing error before anything starts
         routed = self._component_routes(plan)
         in_child = [component for component in self._components if component.node_name in self._in_child]
+        logging_level, log_format = current_settings()
         self._specs = {component.node_name: spec.ProcessSpec(
                            component, routed[component.node_name], self.namespace,
-                           self._log_levels.get(component.node_name), executor=self.executor)
+                           self._log_levels.get(component.node_name), executor=self.executor,
+                           logging_level=logging_level, log_format=log_format)
                        for component in in_child}
         specs = {name: spec.encode(process_spec) for name, process_spec in self._specs.items()}
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
@@ -202,6 +205,8 @@ class Launcher(AsyncResource):
             await processes.aclose(PROCESS_GRACE_S)
             raise
         self._bridge = bridge
+        log.info("bringing up %d component(s), %d in processes of their own", len(self._components),
+                 len(in_child))
         try:
             await self._check_names(bridge, discovering_since)
             self._monitor = Monitor(bridge, plan, self.namespace, rebind=self._bound_here)
@@ -217,6 +222,8 @@ class Launcher(AsyncResource):
         except BaseException:
             await self.aclose()
             raise
+        states = [f"{c.node_name} ({self._state_of(c.node_name)})" for c in self._components]
+        log.info("up: %s", ", ".join(states) or "no components")
 
     def _respec(self, name: str, config: str) -> bytes:
         """``name``'s spec carrying configuration state ``config`` (for its respawn)."""
@@ -387,6 +394,8 @@ class Launcher(AsyncResource):
         """Shut the system down (what leaving ``async with`` does): stop the Monitor first (no
         action may start a component being shut down), then the components and their
         processes, and close the bridge whatever failed before. Closing twice does nothing more."""
+        if self._bridge is not None:
+            log.info("shutting down %d component(s)", len(self._components))
         try:
             if self._monitor is not None:
                 monitor, self._monitor = self._monitor, None
@@ -409,12 +418,15 @@ class Launcher(AsyncResource):
                 # a killed child never released the ports it used, so their owners (this process
                 # among them) cannot delete them on close: sweep what we mapped once we are closed
                 leftovers |= await _shm.snapshot(os.getpid())
+            closing = self._bridge is not None
             if self._bridge is not None:
                 bridge, self._bridge = self._bridge, None
                 await bridge.aclose()
             if leftovers:
                 removed = await _shm.sweep(leftovers)
                 log.info("removed %d shared-memory file(s) left by killed component processes", len(removed))
+            if closing:
+                log.info("shut down")
 
     def _owners(self, owner: str | None) -> list[Owner]:
         """The running owners of events (or just the one named ``owner``): the Monitor (named
@@ -510,11 +522,11 @@ class Launcher(AsyncResource):
     def bringup(self) -> None:
         """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the
         bringup itself shuts down what was started and returns (``aiosugar.run``)."""
+        configure_default_logging()
         run(self._serve())
 
     async def _serve(self) -> None:
         async with self:
-            log.info("launcher up: %d component(s)", len(self._components))
             await self.shutdown_requested.wait()  # or a signal cancels this task
 
 

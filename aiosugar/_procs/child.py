@@ -30,11 +30,13 @@ import select
 import signal
 import sys
 import threading
+import time
 from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
 
 from aiosugar._core.log import LOG_LEVELS
+from aiosugar._core.logs import configure_process_logging
 from aiosugar._procs import control as _control
 from aiosugar._procs import remote_runs as traces
 from aiosugar._procs import shm as _shm
@@ -43,6 +45,8 @@ from aiosugar._procs.fork_server import close_inherited
 from aiosugar._procs.output import Handler, OutputRelay, fd_sink
 
 log = logging.getLogger("aiosugar.process")
+#: seconds the process waits, at its end, for idle worker threads to leave
+_IDLE_THREADS_S = 0.2
 
 #: seconds the output queued at exit gets to reach the launcher
 _FLUSH_S = 1.0
@@ -92,12 +96,26 @@ class Session:
         self.orphaned = False
 
 
+def _still_running(grace: float) -> list[threading.Thread]:
+    """The non-daemon threads still alive after up to ``grace`` seconds in all: idle worker
+    threads are told to stop when the loop's main task ends and leave within it; a thread still
+    running a sync action does not."""
+    deadline = time.monotonic() + grace
+    alive = []
+    for thread in threading.enumerate():
+        if thread is threading.main_thread() or thread.daemon:
+            continue
+        thread.join(max(0.0, deadline - time.monotonic()))
+        if thread.is_alive():
+            alive.append(thread)
+    return alive
+
+
 def _run(control_fd: int, relay: OutputRelay, session: Session) -> int:
     process_spec = spec.read(sys.stdin.fileno())
-    level = LOG_LEVELS.get(process_spec.log_level or "info", logging.INFO)
-    handler = Handler(relay)
-    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
-    logging.basicConfig(handlers=[handler], level=level)
+    # a component's own ros_log_level wins over the launcher's level, as for its ROS logger
+    level = LOG_LEVELS.get(process_spec.log_level or "", process_spec.logging_level)
+    configure_process_logging(level, process_spec.log_format, Handler(relay))
     try:
         import uvloop
 
@@ -106,8 +124,7 @@ def _run(control_fd: int, relay: OutputRelay, session: Session) -> int:
         runner = asyncio.Runner()
     with runner:
         code = runner.run(_serve(process_spec, control_fd, session))
-    hung = [thread.name for thread in threading.enumerate()
-            if thread is not threading.main_thread() and not thread.daemon and thread.is_alive()]
+    hung = [thread.name for thread in _still_running(_IDLE_THREADS_S)]
     if hung:  # sync actions still running: ROS is closed already, do not wait for them
         log.warning("exiting with %d thread(s) still running: %s", len(hung), ", ".join(hung))
         sys.stdout.flush()

@@ -45,6 +45,9 @@ class ProcessSpec:
     config: str | None = None
     #: the executor kind of the child's bridge (see ``aiosugar.ros.executors``)
     executor: str = "waitset"
+    #: the level and format aiosugar logs with in the launcher's process (``_core.logs``)
+    logging_level: int = 20
+    log_format: str | None = None
 
 
 def config_state(component: Any) -> str:

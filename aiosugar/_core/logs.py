@@ -1,0 +1,95 @@
+"""aiosugar's own logging: one level and one format for the launcher's process and every
+component process alike.
+
+Everything aiosugar logs goes to loggers under ``aiosugar`` (``aiosugar.launcher``,
+``aiosugar.component``, ...). ``configure_logging`` gives that tree one handler and one level;
+the launcher passes both to each component process it starts, which applies them the same way
+(its records reach the launcher's output through the process's relay), so one call sets them
+everywhere. The level is, first found: the ``level`` argument, ``$AIOSUGAR_LOG_LEVEL``,
+``info``.
+
+Guarantees: ``configure_logging`` installs at most one handler of its own on the ``aiosugar``
+logger (a second call replaces it), never touches the root logger or other libraries' loggers,
+and does not propagate aiosugar's records to the root logger once it has run (no line printed
+twice). ``configure_default_logging`` does nothing when the application has configured logging
+itself (a handler on the root or the ``aiosugar`` logger): a recipe's own setup always wins.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from typing import TextIO
+
+#: the environment variable read for the level when none is given
+LOG_LEVEL_ENV = "AIOSUGAR_LOG_LEVEL"
+#: the format of aiosugar's records unless another is given
+DEFAULT_FORMAT = "%(levelname)s %(name)s: %(message)s"
+#: level names accepted (any case), as ROS names them, with Python's ``warning``/``critical`` too
+LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING, "warning": logging.WARNING,
+          "error": logging.ERROR, "fatal": logging.CRITICAL, "critical": logging.CRITICAL}
+
+_ROOT = "aiosugar"
+_MARK = "_aiosugar_handler"
+
+
+def level_of(level: str | int | None) -> int:
+    """The logging level of a name (``LEVELS``, any case) or number; ``$AIOSUGAR_LOG_LEVEL`` or
+    ``info`` for None. ``ValueError`` naming the accepted names for anything else."""
+    if level is None:
+        level = os.environ.get(LOG_LEVEL_ENV) or "info"
+    if isinstance(level, bool):
+        raise ValueError(f"a log level is one of {', '.join(LEVELS)} or a number, not {level!r}")
+    if isinstance(level, int):
+        return level
+    if isinstance(level, str) and level.strip().lower() in LEVELS:
+        return LEVELS[level.strip().lower()]
+    where = f" (from ${LOG_LEVEL_ENV})" if level == os.environ.get(LOG_LEVEL_ENV) else ""
+    raise ValueError(f"a log level is one of {', '.join(LEVELS)} or a number, not {level!r}{where}")
+
+
+def configure_logging(level: str | int | None = None, *, fmt: str | None = None,
+                      handler: logging.Handler | None = None, stream: TextIO | None = None) -> None:
+    """Give aiosugar's loggers one level and one handler (by default a stream handler on
+    ``stream`` or stderr, formatted with ``fmt`` or ``DEFAULT_FORMAT``). Component processes the
+    launcher starts afterwards use the same level and format. ``ValueError`` for an unknown level."""
+    resolved = level_of(level)
+    logger = logging.getLogger(_ROOT)
+    for old in [h for h in logger.handlers if getattr(h, _MARK, False)]:
+        logger.removeHandler(old)
+    if handler is None:
+        handler = logging.StreamHandler(stream if stream is not None else sys.stderr)
+    if handler.formatter is None or fmt is not None:
+        handler.setFormatter(logging.Formatter(fmt or DEFAULT_FORMAT))
+    setattr(handler, _MARK, True)
+    logger.addHandler(handler)
+    logger.setLevel(resolved)
+    logger.propagate = False
+
+
+def configure_default_logging() -> None:
+    """``configure_logging()`` unless the application configured logging itself (a handler on
+    the root logger or on ``aiosugar``): what ``Launcher.bringup()`` and ``aiosugar.run`` call,
+    so a recipe that sets nothing up still reports its bringup and shutdown."""
+    if logging.getLogger().handlers or logging.getLogger(_ROOT).handlers:
+        return
+    configure_logging()
+
+
+def current_settings() -> tuple[int, str | None]:
+    """The level aiosugar logs at in this process and the format of its own handler (None when
+    ``configure_logging`` has not run): what each component process is given."""
+    logger = logging.getLogger(_ROOT)
+    ours = [h for h in logger.handlers if getattr(h, _MARK, False)]
+    formatter = ours[0].formatter if ours else None
+    return logger.getEffectiveLevel(), (formatter._fmt if formatter is not None else None)
+
+
+def configure_process_logging(level: int, fmt: str | None, handler: logging.Handler) -> None:
+    """A component process's logging: every record of the process (aiosugar's and the user
+    code's) goes to ``handler`` (its relay to the launcher), formatted with ``fmt`` or
+    ``DEFAULT_FORMAT``, at ``level``."""
+    handler.setFormatter(logging.Formatter(fmt or DEFAULT_FORMAT))
+    logging.basicConfig(handlers=[handler], level=level, force=True)
+    logging.getLogger(_ROOT).setLevel(level)
