@@ -18,7 +18,9 @@ def _defined_exceptions() -> set[type[BaseException]]:
     for info in pkgutil.walk_packages(aiosugar.__path__, "aiosugar."):
         module = importlib.import_module(info.name)
         for _, value in inspect.getmembers(module, inspect.isclass):
-            if issubclass(value, BaseException) and value.__module__.startswith("aiosugar"):
+            # the command line's own exit signal (CliError) ends a command, never reaches a caller
+            if (issubclass(value, BaseException) and value.__module__.startswith("aiosugar")
+                    and not value.__module__.startswith("aiosugar._cli")):
                 found.add(value)
     return found
 
