@@ -26,7 +26,7 @@ from aiosugar_interfaces.srv import ExecuteMethod
 
 from aiosugar._component import execute_method
 from aiosugar._component.config import ComponentConfig
-from aiosugar._component.decorators import component_action
+from aiosugar._component.decorators import check_exposed, component_action
 from aiosugar._component.fallbacks import ComponentFallbacks, FallbackRunner, FallbacksState
 from aiosugar._component.parameters import ConfigParameters
 from aiosugar._component.relay import BridgeInbox, is_bridge_event
@@ -147,8 +147,13 @@ class BaseComponent:
     # -- declaration and attachment ----------------------------------------------------------
 
     def add_event(self, event: Event, actions: Action | Iterable[Action]) -> None:
-        """Watch ``event`` in this component (while active) and run ``actions`` here."""
+        """Watch ``event`` in this component (while active) and run ``actions`` here; a
+        component's method among them must be decorated with ``@component_action``
+        (``TypeError`` otherwise)."""
         actions = [actions] if isinstance(actions, Action) else list(actions)
+        for action in actions:
+            if isinstance(action, Action):
+                check_exposed(action.method, f"component '{self.node_name}': event '{event.name}'")
         self._events.append((event, actions))
 
     async def attach(self, bridge: RosBridge, namespace: str = "",

@@ -1,8 +1,12 @@
 """``@component_action`` and ``@component_fallback``: the methods a component exposes.
 
-Only decorated methods can be executed through a component's ``execute_method`` service (and,
-in a launched system, routed to it from events). Both work bare or with arguments, on ``def`` and
-``async def`` methods.
+One rule, wherever the component runs: a component's method is an action only when it is
+decorated. Only decorated methods are executed through a component's ``execute_method``
+service, run by ``Launcher.execute``, routed to the component from events, or added with
+``add_event``; any other method is refused where it is declared (``Launcher.on`` /
+``add_pkg``, ``add_event``, routing) or executed, with a ``TypeError`` naming the decorator to
+add (``check_exposed``). Both decorators work bare or with arguments, on ``def`` and ``async
+def`` methods.
 """
 
 from __future__ import annotations
@@ -43,6 +47,23 @@ def component_fallback(fn: F | None = None, *, description: str | None = None) -
 
 def action_info(method: Any) -> ActionInfo | None:
     return getattr(method, "__aiosugar_action__", None)
+
+
+def check_exposed(method: Any, where: str) -> None:
+    """``TypeError`` naming the component, the method and the decorator to add when ``method``
+    is a bound method of a component that is not decorated with ``@component_action`` /
+    ``@component_fallback``; anything else (a decorated method, a function, another object's
+    method) passes. ``where`` says what was being done (``"execute"``, ``"event 'low'"``)."""
+    owner = getattr(method, "__self__", None)
+    if not getattr(type(owner), "__aiosugar_component__", False):
+        return
+    name = getattr(method, "__name__", "")
+    if action_info(getattr(type(owner), name, None)) is not None:
+        return
+    raise TypeError(f"{where}: {type(owner).__name__}.{name} of component '{owner.node_name}' is not a "
+                    "component action: only methods decorated with @component_action (or "
+                    "@component_fallback) run as actions of a component, in its process or in the "
+                    f"launcher's; decorate '{name}' with @component_action")
 
 
 def _decorate(fn: F | None, kind: Literal["action", "fallback"], description: str | None,

@@ -21,6 +21,7 @@ from aiosugar_interfaces.srv import ExecuteMethod
 
 from aiosugar._component import execute_method
 from aiosugar._component.component import BaseComponent
+from aiosugar._component.decorators import check_exposed
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import BringupError, EngineStoppedError, NameConflictError, ProcessExitedError
@@ -136,8 +137,13 @@ class Launcher:
             self.on(event, actions)
 
     def on(self, event: Event, action_or_list: Action | Iterable[Action]) -> None:
-        """Run the action(s) when ``event`` fires (merged with earlier ones for the same event)."""
+        """Run the action(s) when ``event`` fires (merged with earlier ones for the same event). A
+        component's method that is not decorated with ``@component_action`` is refused here
+        (``TypeError``), wherever the component is to run."""
         actions = [action_or_list] if isinstance(action_or_list, Action) else list(action_or_list)
+        for action in actions:
+            if isinstance(action, Action):
+                check_exposed(action.method, f"event '{getattr(event, 'name', event)}'")
         self._events_actions.setdefault(event, []).extend(actions)
 
     def routing(self) -> RoutingPlan:
@@ -468,7 +474,9 @@ class Launcher:
         """Run ``action`` now, where it belongs, and return its result (raise its error): a
         component action of a component process through its ``execute_method`` service (the
         action's static arguments as JSON), anything else here. ``timeout`` (or the action's own)
-        bounds a call to another process."""
+        bounds a call to another process. A component's method that is not decorated with
+        ``@component_action`` is refused (``TypeError``) in every placement."""
+        check_exposed(action.method, "execute")
         if self._monitor is None:
             raise RuntimeError("the launcher is not running: use 'async with launcher' first")
         action = self._bound_here(action)

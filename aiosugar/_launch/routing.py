@@ -13,7 +13,8 @@ The routing decision tree of the architecture, per (event, action):
 
 An event whose actions have several owners is watched by each of them, independently, with its
 own actions in their original order. Whatever is not an ``Action`` is refused, as is a component
-action of a component that is not in the recipe or two components with one name.
+method that is not decorated with ``@component_action`` (``check_exposed``), a component action
+of a component that is not in the recipe, or two components with one name.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from aiosugar._component.decorators import check_exposed
 from aiosugar._component.relay import bridge_topic
 from aiosugar._component.system_actions import LifecycleAction
 from aiosugar._engine.action import Action, SystemAction
@@ -110,6 +112,7 @@ def _owner(event: Event, action: Any, names: dict[str, None]) -> tuple[str, str]
         return ("launcher", "")
     component = component_of(action)
     if component is not None:
+        check_exposed(action.method, f"event '{event.name}'")
         _check_known(component, names, event, action)
         return ("component", component)
     return ("launcher", "")
