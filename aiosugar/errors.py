@@ -8,6 +8,7 @@ aiosugar (``RuntimeError``, ``TimeoutError``, ``ValueError``, ``LookupError``), 
     ├── BridgeError                  the rclpy bridge (aiosugar.ros.errors)
     │   ├── BridgeClosedError        + RuntimeError: the bridge is not running
     │   ├── UnknownTypeError         + ValueError: no installed interface of that name
+    │   ├── TopicTypeError           + TypeError: a topic this process already has as another type
     │   ├── GraphTimeoutError        + TimeoutError: the ROS graph did not reach a state in time
     │   │   └── ServiceUnavailableError  no server before the deadline
     │   ├── CallTimeoutError         + TimeoutError: no response before the deadline
@@ -51,6 +52,7 @@ from .ros.errors import (
     GraphTimeoutError,
     ServerLostError,
     ServiceUnavailableError,
+    TopicTypeError,
     UnknownTypeError,
 )
 
@@ -73,5 +75,6 @@ __all__ = [
     "RemoteActionError",
     "ServerLostError",
     "ServiceUnavailableError",
+    "TopicTypeError",
     "UnknownTypeError",
 ]

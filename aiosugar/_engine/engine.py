@@ -247,8 +247,12 @@ class EventEngine:
                                                             name=f"aiosugar-engine:{self.owner}")
         try:
             await ready
-        except BaseException:
-            await self.__aexit__(None, None, None)
+        except BaseException as exc:
+            try:
+                await self.__aexit__(None, None, None)
+            except BaseException as stopped:
+                if _sole(stopped) is not exc:  # the engine task's failure is the one raised here
+                    raise
             raise
         return self
 
@@ -268,8 +272,8 @@ class EventEngine:
                 ready.set_result(None)
                 await anyio.sleep_forever()
         except BaseException as exc:
-            if not ready.done():  # failed while starting: __aenter__ raises it
-                ready.set_exception(exc)
+            if not ready.done():  # failed while starting: __aenter__ raises it (not its group)
+                ready.set_exception(_sole(exc))
             elif not isinstance(exc, asyncio.CancelledError):
                 log.exception("%s: the engine task failed; its events no longer run", self.owner)
             raise
@@ -543,6 +547,14 @@ class EventEngine:
             kind = type(outcome.error).__name__ if outcome.error else "Cancelled"
             msg.error_json = json.dumps({"type": kind, "message": str(outcome.error or "")})
         return msg
+
+
+def _sole(exc: BaseException) -> BaseException:
+    """The one exception an exception group holds (the task group's wrapping of a start that
+    failed, such as a subscription refused with ``TopicTypeError``); ``exc`` itself otherwise."""
+    while isinstance(exc, BaseExceptionGroup) and len(exc.exceptions) == 1:
+        exc = exc.exceptions[0]
+    return exc
 
 
 def _wall_stamp(monotonic: float) -> Any:

@@ -22,6 +22,7 @@ from .errors import (
     GraphTimeoutError,
     ServerLostError,
     ServiceUnavailableError,
+    TopicTypeError,
     UnknownTypeError,
 )
 from .types import resolve_type, type_name
@@ -49,6 +50,7 @@ __all__ = [
     "ServiceUnavailableError",
     "Subscription",
     "Timer",
+    "TopicTypeError",
     "UnknownTypeError",
     "resolve_type",
     "type_name",

@@ -18,6 +18,19 @@ class UnknownTypeError(BridgeError, ValueError):
     """A message, service or action type name that resolves to no installed interface."""
 
 
+class TopicTypeError(BridgeError, TypeError):
+    """A subscription or publisher of one message type on a topic that this process already has
+    as another type (one process takes one type per topic): ``topic`` (resolved), ``ours`` and
+    ``theirs`` (``pkg/msg/Name``) and the ``nodes`` of the other endpoints."""
+
+    def __init__(self, message: str, topic: str, ours: str, theirs: list[str], nodes: list[str]) -> None:
+        super().__init__(message)
+        self.topic = topic
+        self.ours = ours
+        self.theirs = theirs
+        self.nodes = nodes
+
+
 class GraphTimeoutError(BridgeError, TimeoutError):
     """A state of the ROS graph that was waited for (``aiosugar.ros.graph``) did not come
     before the deadline."""

@@ -18,6 +18,7 @@ from .executor import ExecutorThread
 from .inbox import Inbox
 from .lifecycle import JazzyLifecycleNode
 from .node import JazzyNode
+from .topic_types import TypeWatch
 
 _Node = TypeVar("_Node", bound=JazzyNode)
 
@@ -47,6 +48,7 @@ class JazzyBridge(RosBridge):
         self._inbox: Inbox | None = None
         self._nodes: list[JazzyNode] = []
         self._keeper: Node | None = None
+        self._types: TypeWatch | None = None
 
     @property
     def executor(self) -> ExecutorKind:
@@ -75,6 +77,7 @@ class JazzyBridge(RosBridge):
             context.shutdown()
             raise
         self._context, self._inbox, self._thread = context, Inbox(loop), thread
+        self._types = TypeWatch(self._keeper)
         thread.start()
 
     async def aclose(self) -> None:
@@ -83,6 +86,9 @@ class JazzyBridge(RosBridge):
             return
         self._thread = None
         self._context = None
+        if self._types is not None:
+            types, self._types = self._types, None
+            await types.close()
         try:
             await thread.stop(self._stop_timeout)
         except TimeoutError:
@@ -112,6 +118,7 @@ class JazzyBridge(RosBridge):
 
     def _register(self, node: _Node, thread: ExecutorThread) -> _Node:
         self._nodes.append(node)
+        node.type_watch = self._types
         thread.add_node(node.rcl)
         return node
 

@@ -14,12 +14,13 @@ from rclpy.type_support import check_is_valid_srv_type
 from ..abc import LOG_LEVEL_NAMES, GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
 from ..errors import ServerLostError, ServiceUnavailableError
 from ..timers import LoopTimer
-from ..types import resolve_type
+from ..types import resolve_type, type_name
 from . import services
 from .inbox import Inbox
 from .parameters import JazzyParameters
 from .services import LoopService
 from .subscription import Subscription
+from .topic_types import TypeWatch, clash_error
 
 
 class JazzyNode(RosNode):
@@ -28,7 +29,14 @@ class JazzyNode(RosNode):
     ``rcl`` is the rclpy node itself, for what the bridge does not wrap (parameters, logger,
     clock); its callbacks run on the executor thread, so code that uses it directly must not
     touch loop state from them.
+
+    A subscription or publisher of a type the process already has its topic as raises
+    ``TopicTypeError``; a publisher of another type anywhere on the graph is warned about once
+    (``topic_types``).
     """
+
+    #: the bridge's watch of subscribed topics' types on the graph (set by the bridge)
+    type_watch: TypeWatch | None = None
 
     def __init__(self, rcl: Node, inbox: Inbox, on_destroy: Callable[[JazzyNode], None]) -> None:
         self.rcl = rcl
@@ -51,17 +59,35 @@ class JazzyNode(RosNode):
         sub = Subscription(topic, handler, buffer, on_close=lambda: self._close_subscription(sub, rcl_sub))
         # a partial, not a lambda: one Python frame less on the executor thread before it wakes the loop
         hand_off = functools.partial(self._inbox.post, sub.deliver)
-        rcl_sub = self.rcl.create_subscription(cls, topic, hand_off, qos)
+        try:
+            rcl_sub = self.rcl.create_subscription(cls, topic, hand_off, qos)
+        except Exception as exc:
+            sub.close_unsubscribed()
+            clash = clash_error(self.rcl, topic, type_name(cls), "subscription")
+            if clash is not None:
+                raise clash from exc
+            raise
         sub.topic = rcl_sub.topic_name
         self._subscriptions.append(sub)
+        if self.type_watch is not None:
+            self.type_watch.add(sub.topic, type_name(cls), self.fully_qualified_name)
         return sub
 
     def _close_subscription(self, sub: Subscription, rcl_sub: Any) -> None:
         self._subscriptions.remove(sub)
+        if self.type_watch is not None:
+            self.type_watch.remove(sub.topic, type_name(rcl_sub.msg_type), self.fully_qualified_name)
         self.rcl.destroy_subscription(rcl_sub)
 
     def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
-        return self.rcl.create_publisher(resolve_type(msg_type, "msg"), topic, qos)
+        cls = resolve_type(msg_type, "msg")
+        try:
+            return self.rcl.create_publisher(cls, topic, qos)
+        except Exception as exc:
+            clash = clash_error(self.rcl, topic, type_name(cls), "publisher")
+            if clash is not None:
+                raise clash from exc
+            raise
 
     def unpublish(self, publisher: Any) -> None:
         self.rcl.destroy_publisher(publisher)

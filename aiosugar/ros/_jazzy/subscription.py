@@ -71,6 +71,12 @@ class Subscription(SubscriptionABC):
     def _handler_failed(self) -> None:
         log.exception("handler of topic '%s' raised; the subscription keeps running", self.topic)
 
+    def close_unsubscribed(self) -> None:
+        """End delivery of a subscription whose ROS subscription could not be made."""
+        self._mailbox.close()
+        if self._consumer is not None:
+            self._consumer.cancel()
+
     def close(self) -> None:
         if self._mailbox.closed:
             return
