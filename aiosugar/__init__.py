@@ -45,6 +45,7 @@ if TYPE_CHECKING:  # for type checkers: the same names as _EXPORTS (a test check
     from aiosugar.errors import NameConflictError as NameConflictError
     from aiosugar.errors import ProcessExitedError as ProcessExitedError
     from aiosugar.errors import RemoteActionError as RemoteActionError
+    from aiosugar.errors import ResultNotSendableError as ResultNotSendableError
     from aiosugar.ros import Bridge as Bridge
 
 #: public name -> the module that defines it (relative to this package)
@@ -73,6 +74,7 @@ _EXPORTS = {
     "NameConflictError": ".errors",
     "ProcessExitedError": ".errors",
     "RemoteActionError": ".errors",
+    "ResultNotSendableError": ".errors",
     "SilentFor": "._engine.conditions",
     "Topic": "._engine.topics",
     "Trigger": "._engine.outcomes",

@@ -21,6 +21,7 @@ aiosugar (``RuntimeError``, ``TimeoutError``, ``ValueError``, ``LookupError``), 
     ├── ComponentStateError          + RuntimeError: a method called in a state it does not run in
     ├── ConfigError                  + ValueError, TypeError: a config value refused, by key path
     ├── RemoteActionError            + RuntimeError: an action failed in another process
+    │   └── ResultNotSendableError   + TypeError: a component action's result cannot cross a process
     ├── ProcessExitedError           + RuntimeError: a component's process ended while needed
     └── BringupError                 + RuntimeError: the system could not be brought up
         └── NameConflictError        nodes of the launcher's names already run in the domain
@@ -41,6 +42,7 @@ from ._core.exceptions import (
     NameConflictError,
     ProcessExitedError,
     RemoteActionError,
+    ResultNotSendableError,
 )
 from .ros.errors import (
     BridgeClosedError,
@@ -73,6 +75,7 @@ __all__ = [
     "NameConflictError",
     "ProcessExitedError",
     "RemoteActionError",
+    "ResultNotSendableError",
     "ServerLostError",
     "ServiceUnavailableError",
     "TopicTypeError",

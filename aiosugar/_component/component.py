@@ -24,7 +24,7 @@ import anyio
 import attrs
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method
+from aiosugar._component import execute_method, results
 from aiosugar._component.config import ComponentConfig
 from aiosugar._component.decorators import check_exposed, component_action
 from aiosugar._component.fallbacks import ComponentFallbacks, FallbackRunner, FallbacksState
@@ -37,7 +37,7 @@ from aiosugar._core.log import bounded
 from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
-from aiosugar._engine.outcomes import EventRun, Trigger
+from aiosugar._engine.outcomes import ActionOutcome, EventRun, Trigger
 from aiosugar._engine.topics import Topic
 from aiosugar._engine.waiters import RunWaiters
 from aiosugar.ros.abc import RosBridge, Subscription
@@ -58,7 +58,10 @@ class BaseComponent:
       status on ``<name>/status``, then ``custom_on_activate()``.
     - deactivate: all of that stopped and destroyed, then ``custom_on_deactivate()``.
     - ``<name>/execute_method`` (``aiosugar_interfaces/srv/ExecuteMethod``) calls a method decorated
-      with ``@component_action`` / ``@component_fallback`` with JSON keyword arguments.
+      with ``@component_action`` / ``@component_fallback`` with JSON keyword arguments; only
+      such methods are its actions, on every path (``add_event`` refuses any other).
+    - every outcome of its actions has its result converted by ``aiosugar._component.results``
+      (what it is from a component process), in whichever process the component runs.
       A request is refused when its ``kwargs_json`` is longer than ``max_request_bytes`` or nests
       deeper than ``max_json_depth`` (class attributes: override them in a subclass).
     - ``fallbacks`` (a ``ComponentFallbacks``) run while the component is attached (in any state
@@ -285,7 +288,8 @@ class BaseComponent:
         if self._events or self._routed:
             events = [*self._events, *self._routed]
             bridges = [event for event, _ in events if is_bridge_event(event)]
-            self._engine = EventEngine(node, on_run=self._on_run, on_discard=self._on_discard,
+            self._engine = EventEngine(node, on_outcome=self._crossed, on_run=self._on_run,
+                                       on_discard=self._on_discard,
                                        unsubscribed=[event.topic.name for event in bridges])  # type: ignore[union-attr]
             for event, actions in events:
                 self._engine.add(event, actions)
@@ -366,6 +370,11 @@ class BaseComponent:
 
     def _on_input(self, name: str, msg: Any) -> None:
         self.inputs_msgs[name] = msg
+
+    def _crossed(self, outcome: ActionOutcome) -> None:
+        """Every result of its actions is what it would be from a component process, wherever
+        this component runs (``aiosugar._component.results``)."""
+        results.cross(outcome, self.node_name)
 
     def _on_run(self, run: EventRun) -> None:
         """A run of one of its events: waiters get it; an action that failed is an algorithm

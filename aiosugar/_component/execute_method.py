@@ -13,6 +13,11 @@ error message or log line echoes more than ``_ECHO_CHARS`` characters of what th
 
 Client: ``request_for(action)`` carries an action's static arguments as JSON keyword arguments
 (positional ones named from the method's signature); ``result_of`` reads the mapping back.
+
+The launcher runs a method of a component process over that process's control pipe instead:
+the same ``checked`` and ``call``, answered by ``reply`` and read by ``result_of_reply``, which
+carry the result by the results rule of ``aiosugar._component.results`` (a ROS message arrives
+as a message) and what the method raised by its type's name.
 """
 
 from __future__ import annotations
@@ -26,8 +31,9 @@ from typing import Any
 import anyio
 from aiosugar_interfaces.srv import ExecuteMethod
 
+from aiosugar._component import results
 from aiosugar._component.decorators import action_info
-from aiosugar._core.exceptions import RemoteActionError
+from aiosugar._core.exceptions import RemoteActionError, ResultNotSendableError
 from aiosugar._core.log import PEER_TEXT_LIMIT, bounded
 from aiosugar._engine.action import Action
 
@@ -81,29 +87,38 @@ def parse_kwargs(kwargs_json: str, max_bytes: int = MAX_REQUEST_BYTES,
     return kwargs
 
 
+def checked(component: Any, name: str, kwargs_json: str) -> tuple[str | None, dict[str, Any]]:
+    """Why a request for ``name`` with ``kwargs_json`` is refused (no such decorated method of
+    ``component``, or unreadable arguments), or None, with the keyword arguments to call it with."""
+    if len(name) > _MAX_NAME or action_info(getattr(type(component), name, None)) is None:
+        return (f"component '{component.node_name}' does not have a method with requested name "
+                f"'{bounded(name)}' decorated with @component_action or @component_fallback"), {}
+    try:
+        return None, parse_kwargs(kwargs_json, getattr(component, "max_request_bytes", MAX_REQUEST_BYTES),
+                                  getattr(component, "max_json_depth", MAX_JSON_DEPTH))
+    except ValueError as exc:
+        return f"invalid kwargs_json for '{name}': {exc}", {}
+
+
+async def call(component: Any, name: str, kwargs: dict[str, Any]) -> Any:
+    """The result of ``component``'s method ``name`` (``checked`` first) called with ``kwargs``:
+    ``async def`` on the loop, ``def`` in a worker thread; its exceptions propagate."""
+    method = getattr(component, name)
+    if inspect.iscoroutinefunction(method):
+        return await method(**kwargs)
+    return await anyio.to_thread.run_sync(functools.partial(method, **kwargs), abandon_on_cancel=True)
+
+
 async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
     """Run the requested method of ``component`` and map its result (see the module docstring)."""
     response = ExecuteMethod.Response()
     name = request.name
-    if len(name) > _MAX_NAME or action_info(getattr(type(component), name, None)) is None:
-        response.error_msg = (f"component '{component.node_name}' does not have a method with requested "
-                              f"name '{bounded(name)}' decorated with @component_action or "
-                              "@component_fallback")
+    refusal, kwargs = checked(component, name, request.kwargs_json)
+    if refusal is not None:
+        response.error_msg = refusal
         return response
     try:
-        kwargs = parse_kwargs(request.kwargs_json,
-                              getattr(component, "max_request_bytes", MAX_REQUEST_BYTES),
-                              getattr(component, "max_json_depth", MAX_JSON_DEPTH))
-    except ValueError as exc:
-        response.error_msg = f"invalid kwargs_json for '{name}': {exc}"
-        return response
-    method = getattr(component, name)
-    try:
-        if inspect.iscoroutinefunction(method):
-            result = await method(**kwargs)
-        else:
-            result = await anyio.to_thread.run_sync(functools.partial(method, **kwargs),
-                                                    abandon_on_cancel=True)
+        result = await call(component, name, kwargs)
     except Exception as exc:
         reason = bounded(f"{type(exc).__name__}: {exc}", 2 * _ECHO_CHARS)
         log.warning("%s: execute_method '%s' raised %s", component.node_name, name, reason)
@@ -111,6 +126,45 @@ async def answer(component: Any, request: ExecuteMethod.Request) -> ExecuteMetho
         return response
     _fill(response, name, result)
     return response
+
+
+async def reply(component: Any, name: str, kwargs_json: str) -> dict[str, Any]:
+    """What a component process answers the launcher's ``execute`` with, over its control pipe:
+    ``{"value": encoded result}`` (crossed by ``results``' rule, so a message stays a message),
+    ``{"refused": reason}``, or ``{"error": {"type": ..., "message": ...}}`` with the type name of
+    what the method raised (``ResultNotSendableError`` for a result that cannot cross)."""
+    refusal, kwargs = checked(component, name, kwargs_json)
+    if refusal is not None:
+        return {"refused": refusal}
+    try:
+        value = results.crossed(await call(component, name, kwargs), component.node_name, name)
+        return {"value": results.encode(value)}
+    except Exception as exc:
+        log.warning("%s: execute '%s' raised %s", component.node_name, name,
+                    bounded(f"{type(exc).__name__}: {exc}", 2 * _ECHO_CHARS))
+        return {"error": results.encode_error(exc)}
+
+
+def result_of_reply(reply: Any, component: str, name: str) -> Any:
+    """The result a component process sent (``reply``); ``RemoteActionError`` whose ``kind`` is
+    the type name of what the method raised there (``ExecuteMethodError`` for a refused request or
+    a malformed reply, ``ResultNotSendableError`` for a result that could not cross)."""
+    if not isinstance(reply, dict):
+        raise RemoteActionError("ExecuteMethodError", f"component '{component}': malformed reply to "
+                                f"'{name}': {bounded(repr(reply))}")
+    if "refused" in reply:
+        raise RemoteActionError("ExecuteMethodError", f"component '{component}': {reply['refused']}")
+    if "error" in reply:
+        error = reply["error"] if isinstance(reply["error"], dict) else {}
+        kind, message = str(error.get("type", "Error")), str(error.get("message", ""))
+        if kind == ResultNotSendableError.__name__:
+            raise results.remote_error(kind, message)
+        raise results.remote_error(kind, f"component '{component}', '{name}': {message}")
+    try:
+        return results.decode(reply.get("value"))
+    except ValueError as exc:
+        raise RemoteActionError("ExecuteMethodError", f"component '{component}': unreadable answer to "
+                                f"'{name}': {bounded(str(exc))}") from None
 
 
 def _fill(response: ExecuteMethod.Response, name: str, result: Any) -> None:

@@ -41,6 +41,16 @@ class RemoteActionError(AiosugarError, RuntimeError):
         self.kind = kind
 
 
+class ResultNotSendableError(RemoteActionError, TypeError):
+    """A component's action returned a value that cannot cross a process (see the results rule
+    of ``aiosugar._component.results``): raised, or made the run's outcome, in every placement,
+    in the launcher's process as in a component process, so a recipe fails the same way
+    wherever the component runs."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(kind, message)
+
+
 class ProcessExitedError(AiosugarError, RuntimeError):
     """A component's process ended while the launcher still needed it."""
 

@@ -139,7 +139,9 @@ class EventEngine:
     Leaving ``async with`` cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
     TTLs (deadline timers sleep on the loop's clock, so a replaced clock should advance like it,
-    e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
+    e.g. the loop's own ``time`` shifted by the test). ``on_outcome`` is called with every action's
+    outcome as soon as it is known, before it is traced, reported in a run or returned by
+    ``execute`` (it may replace the outcome's result or error), ``on_run`` with every completed run
     and ``on_discard`` with every trigger a busy policy dropped or replaced (on the loop; they must
     not block). ``unsubscribed``: topic keys the engine does not subscribe to (the caller feeds them).
 
@@ -154,6 +156,7 @@ class EventEngine:
     def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
                  sync_workers: int = 10, shutdown_grace: float = 5.0, trace: bool = True,
                  clock: Callable[[], float] = time.monotonic,
+                 on_outcome: Callable[[ActionOutcome], None] | None = None,
                  on_run: Callable[[EventRun], None] | None = None,
                  on_discard: Callable[[Trigger], None] | None = None,
                  unsubscribed: Iterable[str] = ()) -> None:
@@ -180,6 +183,7 @@ class EventEngine:
         self._host: asyncio.Task[None] | None = None
         self._listeners = RunListeners()
         self._waiters = RunWaiters()
+        self._on_outcome = on_outcome
         self._on_run = on_run
         self._on_discard = on_discard
         #: topic keys the engine does not subscribe to: whoever made it feeds them
@@ -490,7 +494,10 @@ class EventEngine:
     # -- actions and outcomes ----------------------------------------------------------------
 
     def _traced(self, outcome: ActionOutcome, trigger: Trigger | None) -> None:
-        """Publish the outcome on the trace topic (when the engine has one)."""
+        """Hand the outcome to ``on_outcome``, then publish it on the trace topic (when the engine
+        has one): every outcome passes here once, before anyone else sees it."""
+        if self._on_outcome is not None:
+            self._on_outcome(outcome)
         if self._trace is None:
             return
         try:

@@ -19,7 +19,7 @@ from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method
+from aiosugar._component import execute_method, results
 from aiosugar._component.component import BaseComponent
 from aiosugar._component.decorators import check_exposed
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
@@ -116,6 +116,8 @@ class Launcher:
             if component.node_name in known:
                 raise ValueError(f"add_pkg: two components are named '{component.node_name}'")
             known.add(component.node_name)
+        for event, actions in (events_actions or {}).items():  # refused before anything is added
+            _check_exposed(event, actions)
         to_activate = list(components_to_activate_on_start if components_to_activate_on_start is not None
                            else components if activate_all_components_on_start else [])
         for component in to_activate:
@@ -140,10 +142,7 @@ class Launcher:
         """Run the action(s) when ``event`` fires (merged with earlier ones for the same event). A
         component's method that is not decorated with ``@component_action`` is refused here
         (``TypeError``), wherever the component is to run."""
-        actions = [action_or_list] if isinstance(action_or_list, Action) else list(action_or_list)
-        for action in actions:
-            if isinstance(action, Action):
-                check_exposed(action.method, f"event '{getattr(event, 'name', event)}'")
+        actions = _check_exposed(event, action_or_list)
         self._events_actions.setdefault(event, []).extend(actions)
 
     def routing(self) -> RoutingPlan:
@@ -472,10 +471,14 @@ class Launcher:
 
     async def execute(self, action: Action, timeout: float | None = None) -> Any:
         """Run ``action`` now, where it belongs, and return its result (raise its error): a
-        component action of a component process through its ``execute_method`` service (the
-        action's static arguments as JSON), anything else here. ``timeout`` (or the action's own)
-        bounds a call to another process. A component's method that is not decorated with
-        ``@component_action`` is refused (``TypeError``) in every placement."""
+        component action of a component process through its ``execute_method`` handler (the
+        action's static arguments as JSON), anything else here. A component action's result is
+        converted by one rule in every placement (``aiosugar._component.results``: a tuple is a
+        list, a ROS message a message, a value that cannot cross a process raises
+        ``ResultNotSendableError``); what it raised is raised as it was in the launcher's process
+        and as a ``RemoteActionError`` of that type's name from a component process. ``timeout``
+        (or the action's own) bounds a call to another process. A component's method that is not
+        decorated with ``@component_action`` is refused (``TypeError``) in every placement."""
         check_exposed(action.method, "execute")
         if self._monitor is None:
             raise RuntimeError("the launcher is not running: use 'async with launcher' first")
@@ -484,6 +487,8 @@ class Launcher:
         if name in self._processes:
             return await self._execute_remote(name, action, timeout or action.timeout)
         outcome = await self._monitor.engine.execute(action)
+        if name is not None:  # a component's result is what it would be from its own process
+            results.cross(outcome, name, action.method.__name__)
         if outcome.error is not None:
             raise outcome.error
         return outcome.result
@@ -504,23 +509,20 @@ class Launcher:
         if not call.done():
             call.cancel()
             raise ProcessExitedError(f"component '{name}' exited while running '{what}'")
-        return execute_method.result_of(call.result(), name, request.name)
+        return execute_method.result_of_reply(call.result(), name, request.name)
 
     async def _call_when_attached(self, process: Any, request: ExecuteMethod.Request,
-                                  timeout: float | None) -> ExecuteMethod.Response:
+                                  timeout: float | None) -> Any:
         """Run ``request`` in ``process`` over its control channel, once its component is
         attached: only the process instance this launcher spawned can answer it (another node of
         the same name on the ROS graph never does)."""
         await process.attached()  # raced with the process's exit by the caller
         try:
             async with asyncio.timeout(timeout):
-                reply = await process.execute(request.name, request.kwargs_json)
+                return await process.execute(request.name, request.kwargs_json)
         except TimeoutError:
             raise TimeoutError(f"component '{process.name}' did not answer '{request.name}' within "
                                f"{timeout} s") from None
-        return ExecuteMethod.Response(success=bool(reply.get("success")),
-                                      error_msg=str(reply.get("error_msg", "")),
-                                      response_json=str(reply.get("response_json", "")))
 
     def bringup(self) -> None:
         """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the
@@ -531,6 +533,15 @@ class Launcher:
         async with self:
             log.info("launcher up: %d component(s)", len(self._components))
             await self.shutdown_requested.wait()  # or a signal cancels this task
+
+
+def _check_exposed(event: Event, action_or_list: Action | Iterable[Action]) -> list[Action]:
+    """The actions of ``event``; ``TypeError`` for a component's undecorated method among them."""
+    actions = [action_or_list] if isinstance(action_or_list, Action) else list(action_or_list)
+    for action in actions:
+        if isinstance(action, Action):
+            check_exposed(action.method, f"event '{getattr(event, 'name', event)}'")
+    return actions
 
 
 def _one_line(name: str, error: BaseException) -> str:

@@ -32,8 +32,7 @@ import sys
 import threading
 from typing import Any
 
-from aiosugar_interfaces.srv import ExecuteMethod
-
+from aiosugar._component import execute_method
 from aiosugar._core.log import LOG_LEVELS
 from aiosugar._procs import control as _control
 from aiosugar._procs import remote_runs as traces
@@ -209,11 +208,9 @@ async def _run_command(request: dict[str, Any], component: Any, control: asyncio
         if op not in _control.OPS:
             raise ValueError(f"unknown command {op!r} (known: {', '.join(sorted(_control.OPS))})")
         kwargs = request.get("kwargs", {})
-        if op == "execute":  # the launcher's execute(): the execute_method service's handler
-            response = await component._execute_method(ExecuteMethod.Request(
-                name=str(kwargs.get("name", "")), kwargs_json=str(kwargs.get("kwargs_json", ""))))
-            reply["result"] = {"success": response.success, "error_msg": response.error_msg,
-                               "response_json": response.response_json}
+        if op == "execute":  # the launcher's execute(): the methods execute_method runs, results crossed
+            reply["result"] = await execute_method.reply(component, str(kwargs.get("name", "")),
+                                                         str(kwargs.get("kwargs_json", "")))
         else:
             reply["result"] = await getattr(component, op)(**kwargs)
         if reply["result"] is False and component.transition_error:
@@ -225,9 +222,11 @@ async def _run_command(request: dict[str, Any], component: Any, control: asyncio
     if len(encoded) > _control.LINE_LIMIT:
         log.error("the reply to command %r is %d bytes, more than the control channel takes", op,
                   len(encoded))
-        encoded = _control.line({"reply": request.get("id"),
-                                 "error": f"its reply ({len(encoded)} bytes) is larger than the control "
-                                          f"channel's limit of {_control.LINE_LIMIT} bytes"})
+        too_large = (f"its reply ({len(encoded)} bytes) is larger than the control channel's limit of "
+                     f"{_control.LINE_LIMIT} bytes")
+        encoded = _control.line({"reply": request.get("id"), "result": {
+            "error": {"type": "ResultTooLarge", "message": too_large}}} if op == "execute" else {
+            "reply": request.get("id"), "error": too_large})
     control.write(encoded)
 
 

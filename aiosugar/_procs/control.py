@@ -7,8 +7,10 @@ true}`` when the launcher closes it (not when the launcher dies). Child → laun
 control pipe): ``{"state": label}`` after attaching and after every lifecycle transition,
 ``{"config": state}`` after every accepted configuration change (``spec.config_state``: what a
 respawn restores), ``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per
-command, ``{"beat": 1}`` at every status heartbeat, and ``{"run": {...}}`` per completed run of a
-routed event (see ``aiosugar._procs.remote_runs``).
+command (an ``execute``'s result is ``execute_method.reply``'s: the method's result encoded by
+``aiosugar._component.results``, its refusal, or what it raised, by type name), ``{"beat": 1}``
+at every status heartbeat, and ``{"run": {...}}`` per completed run of a routed event (see
+``aiosugar._procs.remote_runs``).
 
 Both pipes are private to the process instance the launcher spawned: liveness, ``execute`` and
 the runs ``wait_for`` returns come from that instance only, never from another process on the

@@ -161,9 +161,10 @@ class ComponentProcess:
         await self._attached.wait()
 
     async def execute(self, name: str, kwargs_json: str) -> dict[str, Any]:
-        """Run an ``execute_method`` request in this process, over its control channel (only
-        this process can answer it): the response's ``success``, ``error_msg`` and
-        ``response_json``. ``ValueError`` when the request is larger than the channel takes."""
+        """Run the component's method ``name`` with ``kwargs_json`` (what an ``execute_method``
+        request carries) in this process, over its control channel (only this process can answer
+        it): its reply, read by ``execute_method.result_of_reply``. ``ValueError`` when the request
+        is larger than the channel takes."""
         reply = await self._command("execute", name=name, kwargs_json=kwargs_json)
         if not isinstance(reply, dict):
             raise RemoteActionError("MalformedReply",

@@ -4,51 +4,71 @@ Every engine publishes one ``ActionTrace`` per action of every run on ``<node>/a
 (actions cut short included), for ROS tools. The launcher does not read those: any process on
 the graph may publish on a topic. A component process instead reports each completed run of a
 routed event over its private control pipe (``run_line``), and the launcher rebuilds it
-(``RemoteRuns.feed``) into the ``EventRun`` that ``Launcher.wait_for`` returns for that owner.
-Trigger data stays in the child; results are the JSON the child sent (a value that is not JSON
-arrives as its ``repr``; results that would make the line longer than the control channel's
-limit arrive as a ``ResultTooLarge`` error instead).
+(``RemoteRuns.feed``) into the ``EventRun`` that ``Launcher.wait_for`` returns for that owner:
+the same run as in the launcher's process. Its trigger data are the messages themselves
+(serialised by rclpy in the child, rebuilt as message objects of their types here), with the
+trigger's receptions; its results are what the results rule of ``aiosugar._component.results``
+made of them in the child (a message stays a message); an error arrives as a
+``RemoteActionError`` whose ``kind`` is its type's name there (a ``ResultNotSendableError`` for
+a result that could not cross, as in the launcher's process). A report longer than the control
+channel's limit first leaves out the trigger's messages (``run.data`` is then empty, and the
+launcher logs which topics were left out), then replaces each result or error with a
+``ResultTooLarge`` error.
 """
 
 from __future__ import annotations
 
-import json
+import logging
 from typing import Any
 
+from aiosugar._component import results
 from aiosugar._core.exceptions import EngineStoppedError, RemoteActionError
 from aiosugar._engine.events import Event
 from aiosugar._engine.outcomes import ActionOutcome, EventRun, Trigger
 from aiosugar._engine.waiters import RunWaiters
 from aiosugar._procs.control import LINE_LIMIT, line
 
+log = logging.getLogger("aiosugar.launcher")
+
 
 def run_line(run: EventRun) -> bytes:
     """The control line reporting ``run`` (at most ``LINE_LIMIT`` bytes)."""
     outcomes = [_outcome_fields(outcome) for outcome in run.outcomes]
-    message = {"run": {"event_id": run.event.id, "started": run.trigger.stamp, "outcomes": outcomes}}
-    encoded = line(message)
+    report: dict[str, Any] = {"event_id": run.event.id, "started": run.trigger.stamp, "outcomes": outcomes,
+                              "receptions": run.trigger.receptions}
+    data = {topic: results.encode(msg) for topic, msg in run.trigger.data.items()}
+    encoded = line({"run": {**report, "data": data}})
     if len(encoded) <= LINE_LIMIT:
         return encoded
+    if data:
+        report["data_left_out"] = {"topics": sorted(data), "size": len(encoded)}
+        encoded = line({"run": report})
+        if len(encoded) <= LINE_LIMIT:
+            return encoded
     for fields in outcomes:
         if "result" not in fields and "error" not in fields:
             continue
-        size = len(fields.pop("result", "")) + len(fields.pop("error", {}).get("message", ""))
+        size = len(line(fields.pop("result", {}))) + len(fields.pop("error", {}).get("message", ""))
         fields["error"] = {"type": "ResultTooLarge",
                            "message": f"its result or error ({size} characters of JSON) is too large "
                                       "for the control channel"}
         fields["ok"] = False
-    return line(message)
+    return line({"run": report})
 
 
 def _outcome_fields(outcome: ActionOutcome) -> dict[str, Any]:
     fields: dict[str, Any] = {"action": outcome.action, "started": outcome.started, "ended": outcome.ended,
                               "ok": outcome.ok}
     if outcome.ok:
-        fields["result"] = _json_or_repr(outcome.result)
+        try:
+            fields["result"] = results.encode(outcome.result)
+        except Exception as exc:  # crossed in the child already (see BaseComponent): not expected
+            fields["ok"] = False
+            fields["error"] = results.encode_error(exc)
     elif outcome.cancelled or outcome.error is None:
         fields["cancelled"] = True
     else:
-        fields["error"] = {"type": type(outcome.error).__name__, "message": str(outcome.error)}
+        fields["error"] = results.encode_error(outcome.error)
     return fields
 
 
@@ -80,25 +100,43 @@ class RemoteRuns:
                 return  # an event this launcher does not route
             outcomes = [_outcome(fields) for fields in message["outcomes"]]
             started = float(message["started"])
-        except (KeyError, TypeError, ValueError) as exc:
+            data = _data(known[0], message.get("data") or {})
+            receptions = {str(key): int(value) for key, value in (message.get("receptions") or {}).items()}
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise ValueError(f"malformed run report: {exc!r}") from None
-        self._waiters.resolve(EventRun(Trigger(known[0], {}, {}, started), outcomes))
+        left_out = message.get("data_left_out")
+        if isinstance(left_out, dict):
+            log.warning("event '%s': the messages of its trigger (%s) were left out of the run's report "
+                        "(%s bytes, over the control channel's limit): run.data is empty", known[0].name,
+                        ", ".join(map(str, left_out.get("topics", ()))), left_out.get("size"))
+        self._waiters.resolve(EventRun(Trigger(known[0], data, receptions, started), outcomes))
 
 
 def _outcome(fields: dict[str, Any]) -> ActionOutcome:
     """Times are the child's ``time.monotonic()``: one clock for every process of the host."""
     action, started, ended = str(fields["action"]), float(fields["started"]), float(fields["ended"])
     if fields.get("ok"):
-        return ActionOutcome(action, started, ended, result=json.loads(fields.get("result") or "null"))
+        try:
+            result = results.decode(fields.get("result"))
+        except ValueError as exc:  # a message type not installed here, or bytes that are not it
+            error = RemoteActionError(type(exc).__name__, f"its result could not be rebuilt here: {exc}")
+            return ActionOutcome(action, started, ended, error=error)
+        return ActionOutcome(action, started, ended, result=result)
     if fields.get("cancelled"):
         return ActionOutcome(action, started, ended, cancelled=True)
     error = fields.get("error") or {}
-    remote = RemoteActionError(str(error.get("type", "Error")), str(error.get("message", "")))
+    remote = results.remote_error(str(error.get("type", "Error")), str(error.get("message", "")))
     return ActionOutcome(action, started, ended, error=remote)
 
 
-def _json_or_repr(value: Any) -> str:
-    try:
-        return json.dumps(value)
-    except (TypeError, ValueError):
-        return json.dumps(repr(value))
+def _data(event: Event, encoded: dict[str, Any]) -> dict[str, Any]:
+    """The trigger's messages, rebuilt; one that cannot be (its type is not installed here) is
+    left out and logged."""
+    data: dict[str, Any] = {}
+    for topic, fields in encoded.items():
+        try:
+            data[str(topic)] = results.decode(fields)
+        except ValueError as exc:
+            log.warning("event '%s': the message of '%s' in its trigger could not be rebuilt here, left "
+                        "out of run.data: %s", event.name, topic, exc)
+    return data
