@@ -142,6 +142,13 @@ async def test_execute_converts_results_by_one_rule_and_fails_the_same_way(multi
             await launcher.execute(Action(results.fails))
         if multiprocessing:  # the type it raised there, by name
             assert failed.value.kind == "ValueError" and "component 'results'" in str(failed.value)
+        # the Monitor's calls of a component's methods: one handling, the same errors, in both
+        assert await launcher.execute(actions.update_parameter(results, "loop_rate", 5.0)) is True
+        with pytest.raises(RemoteActionError) as missing:
+            await launcher.execute(actions.reconfigure(results, "/nonexistent/results.yaml"))
+        assert missing.value.kind == "FileNotFoundError"
+        assert str(missing.value).startswith("FileNotFoundError: component 'results': 'reconfigure' raised "
+                                             "FileNotFoundError: ")
 
 
 async def test_event_runs_carry_converted_results_and_the_trigger_messages(
@@ -236,3 +243,42 @@ async def test_a_clash_with_the_launchers_own_publisher_is_refused_or_warned_abo
     async with launcher:
         await until(lambda: "topic '/clash': /results subscribes to it as std_msgs/msg/Float32, but /monitor "
                             "publishes it as std_msgs/msg/Float64" in output.text, 20, "the type warning")
+
+
+def test_the_execute_method_service_reports_what_a_method_raised_by_its_type_name() -> None:
+    from aiosugar_interfaces.srv import ExecuteMethod
+
+    from aiosugar._component.execute_method import result_of
+
+    raised = ExecuteMethod.Response(success=False, error_msg="'m' raised ValueError: no luck")
+    with pytest.raises(RemoteActionError, match="no luck") as error:
+        result_of(raised, "c", "m")
+    assert error.value.kind == "ValueError"
+    refused = ExecuteMethod.Response(success=False, error_msg="component 'c' does not have a method ...")
+    with pytest.raises(RemoteActionError) as error:
+        result_of(refused, "c", "m")
+    assert error.value.kind == "ExecuteMethodError"
+
+
+async def test_a_run_report_over_the_channel_limit_leaves_the_trigger_messages_out(
+        caplog: pytest.LogCaptureFixture) -> None:
+    from std_msgs.msg import UInt8MultiArray
+
+    from aiosugar._engine.outcomes import ActionOutcome, EventRun, Trigger
+    from aiosugar._procs.control import LINE_LIMIT, parse
+    from aiosugar._procs.remote_runs import RemoteRuns, run_line
+
+    big = Event(Topic("big", "UInt8MultiArray"), name="big")
+    run = EventRun(Trigger(big, {"big": UInt8MultiArray(data=bytes(LINE_LIMIT))}, {"/big": 7}, 1.0),
+                   [ActionOutcome("pair", 1.0, 2.0, result=[1.0, "a"]),
+                    ActionOutcome("message", 1.0, 2.0, result=Float64(data=2.0))])
+    encoded = run_line(run)
+    assert len(encoded) <= LINE_LIMIT
+    runs = RemoteRuns({big.id: (big, 2)})
+    pending = asyncio.ensure_future(runs.wait_for(big.id, 5))
+    await asyncio.sleep(0)
+    runs.feed(parse(encoded)["run"])
+    rebuilt = await pending
+    assert rebuilt.data == {} and rebuilt.trigger.receptions == {"/big": 7}
+    assert rebuilt.results == [[1.0, "a"], Float64(data=2.0)]
+    assert "the messages of its trigger (big) were left out of the run's report" in caplog.text

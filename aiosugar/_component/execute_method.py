@@ -26,6 +26,7 @@ import functools
 import inspect
 import json
 import logging
+import re
 from typing import Any
 
 import anyio
@@ -46,6 +47,8 @@ MAX_JSON_DEPTH = 64
 #: how much of a peer's input an error message or log line quotes
 _ECHO_CHARS = PEER_TEXT_LIMIT
 _MAX_NAME = 256
+#: how ``answer`` says what a method raised (``'name' raised Kind: message``)
+_RAISED = re.compile(r"'(?P<name>[^']*)' raised (?P<kind>[A-Za-z_]\w*): ")
 
 
 
@@ -159,7 +162,7 @@ def result_of_reply(reply: Any, component: str, name: str) -> Any:
         kind, message = str(error.get("type", "Error")), str(error.get("message", ""))
         if kind == ResultNotSendableError.__name__:
             raise results.remote_error(kind, message)
-        raise results.remote_error(kind, f"component '{component}', '{name}': {message}")
+        raise results.remote_error(kind, f"component '{component}': '{name}' raised {kind}: {message}")
     try:
         return results.decode(reply.get("value"))
     except ValueError as exc:
@@ -210,9 +213,10 @@ def method_request(method: str, kwargs: dict[str, Any], what: str) -> ExecuteMet
 
 
 def result_of(response: ExecuteMethod.Response, component: str, name: str) -> Any:
-    """The method's result; ``RemoteActionError`` when it failed or was refused, when its result
-    could not be sent back (not JSON serialisable: ``kind`` ``TypeError``), or when its answer is
-    not JSON (or nests beyond what the parser takes)."""
+    """The method's result; ``RemoteActionError`` when it raised (``kind``: its type's name, as
+    on the control pipe), was refused (``ExecuteMethodError``), when its result could not be sent
+    back (not JSON serialisable: ``kind`` ``TypeError``), or when its answer is not JSON (or nests
+    beyond what the parser takes)."""
     if response.response_json:
         try:
             return json.loads(response.response_json)
@@ -220,7 +224,9 @@ def result_of(response: ExecuteMethod.Response, component: str, name: str) -> An
             raise RemoteActionError("ExecuteMethodError", f"component '{component}': unreadable answer to "
                                     f"'{name}': {bounded(f'{type(exc).__name__}: {exc}')}") from None
     if not response.success:
-        raise RemoteActionError("ExecuteMethodError", f"component '{component}': {response.error_msg}")
+        raised = _RAISED.match(response.error_msg)  # what the method raised there, by its type's name
+        kind = raised["kind"] if raised and raised["name"] == name else "ExecuteMethodError"
+        raise RemoteActionError(kind, f"component '{component}': {response.error_msg}")
     if response.error_msg:  # it ran, but its result could not come back
         raise RemoteActionError("TypeError", f"component '{component}': {response.error_msg}")
     return None

@@ -328,7 +328,8 @@ class Launcher:
 
     def _bound(self, plan: RoutingPlan) -> RoutingPlan:
         """The plan with the Launcher's actions bound (see ``_bound_here``), and the Monitor's
-        calls of a component process's methods sent over that process's control channel."""
+        calls of a component's methods made the same way wherever it runs (over its process's
+        control channel, or directly in this one)."""
         routes = [Route(r.event, tuple(map(self._bound_here, r.actions))) for r in plan.launcher]
         monitor = [Route(r.event, tuple(self._bound_here(a) if isinstance(a, ComponentMethodAction) else a
                                         for a in r.actions)) for r in plan.monitor]
@@ -336,13 +337,21 @@ class Launcher:
 
     def _bound_here(self, action: Action) -> Action:
         """``action`` bound to what runs it here: ``shutdown`` to this launcher, a lifecycle
-        action of a component process to that process, a call of a component process's method
-        (``update_parameter``, ``reconfigure`` ...) to that process's control channel."""
+        action of a component process to that process, a call of a component's method
+        (``update_parameter``, ``reconfigure`` ...) to that process's control channel, or, for a
+        component in this process, to the same handling run here (``execute_method.reply``): its
+        result and errors are the same in both placements."""
         if isinstance(action, ShutdownAction):
             return Action(self.request_shutdown, name=action.name)
         if isinstance(action, ComponentMethodAction) and action.component in self._processes:
             return Action(functools.partial(self._execute_request, action.component, action.request,
                                             action.call_timeout, action.name),
+                          timeout=action.timeout, name=action.name)
+        local = next((c for c in self._components if isinstance(action, ComponentMethodAction)
+                      and c.node_name == action.component and c.node_name not in self._in_child), None)
+        if local is not None:
+            assert isinstance(action, ComponentMethodAction)
+            return Action(functools.partial(_execute_here, local, action.request, action.call_timeout),
                           timeout=action.timeout, name=action.name)
         target = lifecycle_target(action)
         if target is None or target[0] not in self._processes:
@@ -533,6 +542,18 @@ class Launcher:
         async with self:
             log.info("launcher up: %d component(s)", len(self._components))
             await self.shutdown_requested.wait()  # or a signal cancels this task
+
+
+async def _execute_here(component: BaseComponent, request: ExecuteMethod.Request,
+                        timeout: float | None) -> Any:
+    """Run ``request`` in ``component`` (in this process) as its process would, within ``timeout`` s."""
+    try:
+        async with asyncio.timeout(timeout):
+            reply = await execute_method.reply(component, request.name, request.kwargs_json)
+    except TimeoutError:
+        raise TimeoutError(f"component '{component.node_name}' did not answer '{request.name}' within "
+                           f"{timeout} s") from None
+    return execute_method.result_of_reply(reply, component.node_name, request.name)
 
 
 def _check_exposed(event: Event, action_or_list: Action | Iterable[Action]) -> list[Action]:

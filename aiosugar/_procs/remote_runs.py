@@ -37,11 +37,12 @@ def run_line(run: EventRun) -> bytes:
     report: dict[str, Any] = {"event_id": run.event.id, "started": run.trigger.stamp, "outcomes": outcomes,
                               "receptions": run.trigger.receptions}
     data = {topic: results.encode(msg) for topic, msg in run.trigger.data.items()}
-    encoded = line({"run": {**report, "data": data}})
-    if len(encoded) <= LINE_LIMIT:
+    size = sum(len(fields.get("cdr", "")) for fields in data.values())
+    encoded = line({"run": {**report, "data": data}}) if size <= LINE_LIMIT else b""
+    if encoded and len(encoded) <= LINE_LIMIT:
         return encoded
     if data:
-        report["data_left_out"] = {"topics": sorted(data), "size": len(encoded)}
+        report["data_left_out"] = {"topics": sorted(data), "size": len(encoded) or size}
         encoded = line({"run": report})
         if len(encoded) <= LINE_LIMIT:
             return encoded
