@@ -47,9 +47,6 @@ class ResultNotSendableError(RemoteActionError, TypeError):
     in the launcher's process as in a component process, so a recipe fails the same way
     wherever the component runs."""
 
-    def __init__(self, kind: str, message: str) -> None:
-        super().__init__(kind, message)
-
 
 class ProcessExitedError(AiosugarError, RuntimeError):
     """A component's process ended while the launcher still needed it."""

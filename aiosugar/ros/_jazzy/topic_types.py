@@ -80,8 +80,12 @@ class TypeWatch:
         """A subscription of type ``ours`` on the resolved ``topic`` by ``node`` (fully qualified)."""
         self._subscribed[(topic, ours, node)] += 1
         if self._task is None:
+            try:
+                loop = asyncio.get_running_loop()
+            except RuntimeError:  # subscribed from outside the loop: looked at by the next one made on it
+                return
             self._soon = asyncio.Event()
-            self._task = asyncio.get_running_loop().create_task(self._watch(), name="aiosugar-topic-types")
+            self._task = loop.create_task(self._watch(), name="aiosugar-topic-types")
         assert self._soon is not None
         self._soon.set()
 
