@@ -9,14 +9,17 @@
 - message types: a publisher of another type on a watched topic is warned about once, naming both
   types and its node; a clash the middleware refuses at subscription time is a ``TopicTypeError``.
 
-The components run in the launcher's process (``in-process``) or in a process of their own
-(``multiprocess``); a plain rclpy process (``peers/level.py``, ``peers/typed_publisher.py``)
-publishes what the events watch.
+The components run in the launcher's process (``in-process``), in a process of their own
+(``multiprocess``), or, for results, in the process that replaced a killed one (``respawned``);
+a plain rclpy process (``peers/level.py``, ``peers/typed_publisher.py``) publishes what the events
+watch.
 """
 
 from __future__ import annotations
 
 import asyncio
+import os
+import signal
 from collections.abc import Callable
 from typing import Any
 
@@ -81,6 +84,32 @@ def multiprocessing(request: pytest.FixtureRequest) -> bool:
     return request.param == "multiprocess"
 
 
+@pytest.fixture(params=[*MODES, pytest.param("respawned", marks=pytest.mark.slow)])
+def placement(request: pytest.FixtureRequest) -> str:
+    """Where the component runs: here, in a process of its own, or in the process that replaced
+    its killed first one."""
+    return str(request.param)
+
+
+def launcher_for(placement: str) -> Launcher:
+    launcher = Launcher()
+    if placement == "respawned":
+        launcher.on_process_fail(backoff=0.1)
+    return launcher
+
+
+async def respawned_if(placement: str, launcher: Launcher, name: str) -> None:
+    """In the ``respawned`` placement, SIGKILL the component's process and wait until the process
+    that replaced it is ACTIVE."""
+    if placement != "respawned":
+        return
+    old = launcher._processes[name]
+    os.kill(old.pid, signal.SIGKILL)
+    await asyncio.wait_for(old.exited(), 10)
+    await until(lambda: launcher._processes[name] is not old
+                and launcher._processes[name].lifecycle_state == "active", 20, "ACTIVE again")
+
+
 class Output:
     """What the test process logged and what its component processes printed (their lines reach
     the launcher's stderr), accumulated: ``capfd.readouterr`` hands each line out once."""
@@ -122,11 +151,13 @@ async def test_an_undecorated_method_is_refused_on_every_path(multiprocessing: b
         assert await launcher.execute(Action(results.pair)) == [1.0, "a"]  # a decorated one runs
 
 
-async def test_execute_converts_results_by_one_rule_and_fails_the_same_way(multiprocessing: bool) -> None:
+async def test_execute_converts_results_by_one_rule_and_fails_the_same_way(placement: str) -> None:
+    multiprocessing = placement != "in-process"
     results = Results()
-    launcher = Launcher()
+    launcher = launcher_for(placement)
     launcher.add_pkg([results], multiprocessing=multiprocessing)
     async with launcher:
+        await respawned_if(placement, launcher, "results")
         assert await launcher.execute(Action(results.pair, args=(2.0,))) == [2.0, "a"]
         assert await launcher.execute(Action(results.keyed)) == {"1": [2, 3]}
         message = await launcher.execute(Action(results.message, kwargs={"value": 2.5}))
@@ -152,14 +183,15 @@ async def test_execute_converts_results_by_one_rule_and_fails_the_same_way(multi
 
 
 async def test_event_runs_carry_converted_results_and_the_trigger_messages(
-        multiprocessing: bool, peer: Callable[..., object]) -> None:
+        placement: str, peer: Callable[..., object]) -> None:
     results = Results()
     low = Event(LEVEL.msg.data < 10.0, handle_once=True, name="low")
-    launcher = Launcher()
-    launcher.add_pkg([results], multiprocessing=multiprocessing, events_actions={low: [
+    launcher = launcher_for(placement)
+    launcher.add_pkg([results], multiprocessing=placement != "in-process", events_actions={low: [
         Action(results.pair, args=(LEVEL.msg.data,)), Action(results.message, args=(LEVEL.msg.data,)),
         Action(results.unsendable), Action(results.keyed)]})
     async with launcher:
+        await respawned_if(placement, launcher, "results")
         waiter = asyncio.ensure_future(launcher.wait_for(low, 30, owner="results"))
         await asyncio.sleep(0)
         peer("level.py", "/level", "3.0")
