@@ -7,6 +7,7 @@ that is installed on both sides works, nested messages and arrays included.
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Any
 
 from .types import resolve_type, type_name
@@ -21,11 +22,22 @@ def is_message(value: Any) -> bool:
 def to_bytes(msg: Any) -> tuple[str, bytes]:
     """``msg``'s type (``pkg/msg/Name``) and its serialised form; ``TypeError`` if it is not a
     message."""
-    from rclpy.serialization import serialize_message
-
+    cls = type(msg)
     if not is_message(msg):
-        raise TypeError(f"not a ROS message: {type(msg).__name__}")
-    return type_name(type(msg)), serialize_message(msg)
+        raise TypeError(f"not a ROS message: {cls.__name__}")
+    name, serialize = _serializer(cls)
+    return name, serialize(msg, cls)
+
+
+@cache
+def _serializer(cls: type) -> tuple[str, Any]:
+    """The type name of ``cls`` and rclpy's serialiser, its type support loaded (once per type:
+    what ``rclpy.serialization.serialize_message`` checks on every call)."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.type_support import check_for_type_support
+
+    check_for_type_support(cls)
+    return type_name(cls), rclpy_implementation.rclpy_serialize
 
 
 def from_bytes(msg_type: str, data: bytes) -> Any:
