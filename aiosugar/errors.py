@@ -8,6 +8,7 @@ aiosugar (``RuntimeError``, ``TimeoutError``, ``ValueError``, ``LookupError``), 
     ├── BridgeError                  the rclpy bridge (aiosugar.ros.errors)
     │   ├── BridgeClosedError        + RuntimeError: the bridge is not running
     │   ├── UnknownTypeError         + ValueError: no installed interface of that name
+    │   ├── TopicTypeError           + TypeError: a topic this process already has as another type
     │   ├── GraphTimeoutError        + TimeoutError: the ROS graph did not reach a state in time
     │   │   └── ServiceUnavailableError  no server before the deadline
     │   ├── CallTimeoutError         + TimeoutError: no response before the deadline
@@ -20,6 +21,7 @@ aiosugar (``RuntimeError``, ``TimeoutError``, ``ValueError``, ``LookupError``), 
     ├── ComponentStateError          + RuntimeError: a method called in a state it does not run in
     ├── ConfigError                  + ValueError, TypeError: a config value refused, by key path
     ├── RemoteActionError            + RuntimeError: an action failed in another process
+    │   └── ResultNotSendableError   + TypeError: a component action's result cannot cross a process
     ├── ProcessExitedError           + RuntimeError: a component's process ended while needed
     └── BringupError                 + RuntimeError: the system could not be brought up
         └── NameConflictError        nodes of the launcher's names already run in the domain
@@ -40,6 +42,7 @@ from ._core.exceptions import (
     NameConflictError,
     ProcessExitedError,
     RemoteActionError,
+    ResultNotSendableError,
 )
 from .ros.errors import (
     BridgeClosedError,
@@ -51,6 +54,7 @@ from .ros.errors import (
     GraphTimeoutError,
     ServerLostError,
     ServiceUnavailableError,
+    TopicTypeError,
     UnknownTypeError,
 )
 
@@ -71,7 +75,9 @@ __all__ = [
     "NameConflictError",
     "ProcessExitedError",
     "RemoteActionError",
+    "ResultNotSendableError",
     "ServerLostError",
     "ServiceUnavailableError",
+    "TopicTypeError",
     "UnknownTypeError",
 ]

@@ -146,7 +146,9 @@ class EventEngine(Owner, AsyncResource):
     Leaving ``async with`` (``aclose``) cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
     TTLs (deadline timers sleep on the loop's clock, so a replaced clock should advance like it,
-    e.g. the loop's own ``time`` shifted by the test). ``on_run`` is called with every completed run
+    e.g. the loop's own ``time`` shifted by the test). ``on_outcome`` is called with every action's
+    outcome as soon as it is known, before it is traced, reported in a run or returned by
+    ``execute`` (it may replace the outcome's result or error), ``on_run`` with every completed run
     and ``on_discard`` with every trigger a busy policy dropped or replaced (on the loop; they must
     not block). ``unsubscribed``: topic keys the engine does not subscribe to (the caller feeds them).
     Actions are bound to this owner when added or executed (``ActionBinder``: system actions to
@@ -163,6 +165,7 @@ class EventEngine(Owner, AsyncResource):
     def __init__(self, node: RosNode | None = None, *, owner: str | None = None, namespace: str = "/",
                  sync_workers: int = 10, shutdown_grace: float = 5.0, trace: bool = True,
                  clock: Callable[[], float] = time.monotonic,
+                 on_outcome: Callable[[ActionOutcome], None] | None = None,
                  on_run: Callable[[EventRun], None] | None = None,
                  on_discard: Callable[[Trigger], None] | None = None,
                  unsubscribed: Iterable[str] = (),
@@ -190,6 +193,7 @@ class EventEngine(Owner, AsyncResource):
         self._host: asyncio.Task[None] | None = None
         self._listeners = RunListeners()
         self._waiters = RunWaiters()
+        self._on_outcome = on_outcome
         self._on_run = on_run
         self._on_discard = on_discard
         #: topic keys the engine does not subscribe to: whoever made it feeds them
@@ -252,8 +256,12 @@ class EventEngine(Owner, AsyncResource):
                                                             name=f"aiosugar-engine:{self.owner}")
         try:
             await ready
-        except BaseException:
-            await self.aclose()
+        except BaseException as exc:
+            try:
+                await self.aclose()
+            except BaseException as stopped:
+                if _sole(stopped) is not exc:  # the engine task's failure is the one raised here
+                    raise
             raise
 
     async def _run(self, ready: asyncio.Future[None]) -> None:
@@ -272,8 +280,8 @@ class EventEngine(Owner, AsyncResource):
                 ready.set_result(None)
                 await anyio.sleep_forever()
         except BaseException as exc:
-            if not ready.done():  # failed while starting: start() raises it
-                ready.set_exception(exc)
+            if not ready.done():  # failed while starting: start() raises it (not its group)
+                ready.set_exception(_sole(exc))
             elif not isinstance(exc, asyncio.CancelledError):
                 log.exception("%s: the engine task failed; its events no longer run", self.owner)
             raise
@@ -494,7 +502,10 @@ class EventEngine(Owner, AsyncResource):
     # -- actions and outcomes ----------------------------------------------------------------
 
     def _traced(self, outcome: ActionOutcome, trigger: Trigger | None) -> None:
-        """Publish the outcome on the trace topic (when the engine has one)."""
+        """Hand the outcome to ``on_outcome``, then publish it on the trace topic (when the engine
+        has one): every outcome passes here once, before anyone else sees it."""
+        if self._on_outcome is not None:
+            self._on_outcome(outcome)
         if self._trace is None:
             return
         try:
@@ -552,6 +563,14 @@ class EventEngine(Owner, AsyncResource):
             kind = type(outcome.error).__name__ if outcome.error else "Cancelled"
             msg.error_json = json.dumps({"type": kind, "message": str(outcome.error or "")})
         return msg
+
+
+def _sole(exc: BaseException) -> BaseException:
+    """The one exception an exception group holds (the task group's wrapping of a start that
+    failed, such as a subscription refused with ``TopicTypeError``); ``exc`` itself otherwise."""
+    while isinstance(exc, BaseExceptionGroup) and len(exc.exceptions) == 1:
+        exc = exc.exceptions[0]
+    return exc
 
 
 def _wall_stamp(monotonic: float) -> Any:

@@ -24,8 +24,9 @@ from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method
+from aiosugar._component import execute_method, results
 from aiosugar._component.component import BaseComponent
+from aiosugar._component.decorators import check_exposed
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import BringupError, EngineStoppedError, NameConflictError, ProcessExitedError
@@ -122,6 +123,8 @@ class Launcher(AsyncResource):
             if component.node_name in known:
                 raise ValueError(f"add_pkg: two components are named '{component.node_name}'")
             known.add(component.node_name)
+        for event, actions in (events_actions or {}).items():  # refused before anything is added
+            _check_exposed(event, actions)
         to_activate = list(components_to_activate_on_start if components_to_activate_on_start is not None
                            else components if activate_all_components_on_start else [])
         for component in to_activate:
@@ -143,8 +146,10 @@ class Launcher(AsyncResource):
             self.on(event, actions)
 
     def on(self, event: Event, action_or_list: Action | Iterable[Action]) -> None:
-        """Run the action(s) when ``event`` fires (merged with earlier ones for the same event)."""
-        actions = [action_or_list] if isinstance(action_or_list, Action) else list(action_or_list)
+        """Run the action(s) when ``event`` fires (merged with earlier ones for the same event). A
+        component's method that is not decorated with ``@component_action`` is refused here
+        (``TypeError``), wherever the component is to run."""
+        actions = _check_exposed(event, action_or_list)
         self._events_actions.setdefault(event, []).extend(actions)
 
     def routing(self) -> RoutingPlan:
@@ -340,15 +345,22 @@ class Launcher(AsyncResource):
         return routed
 
     def _bound_here(self, action: Action) -> Action:
-        """``action`` bound to what runs it here (the ``rebind`` of the Monitor's engine, see
-        ``ActionBinder``): ``shutdown`` to this launcher, a lifecycle action of a component
-        process to that process, a call of a component process's method (``update_parameter``,
-        ``reconfigure`` ...) to that process's control channel; any other action unchanged."""
+        """``action`` bound to what runs it here: ``shutdown`` to this launcher, a lifecycle
+        action of a component process to that process, a call of a component's method
+        (``update_parameter``, ``reconfigure`` ...) to that process's control channel, or, for a
+        component in this process, to the same handling run here (``execute_method.reply``): its
+        result and errors are the same in both placements."""
         if isinstance(action, ShutdownAction):
             return Action(self.request_shutdown, name=action.name)
         if isinstance(action, ComponentMethodAction) and action.component in self._processes:
             return Action(functools.partial(self._execute_request, action.component, action.request,
                                             action.call_timeout, action.name),
+                          timeout=action.timeout, name=action.name)
+        local = next((c for c in self._components if isinstance(action, ComponentMethodAction)
+                      and c.node_name == action.component and c.node_name not in self._in_child), None)
+        if local is not None:
+            assert isinstance(action, ComponentMethodAction)
+            return Action(functools.partial(_execute_here, local, action.request, action.call_timeout),
                           timeout=action.timeout, name=action.name)
         target = lifecycle_target(action)
         if target is None or target[0] not in self._processes:
@@ -480,15 +492,23 @@ class Launcher(AsyncResource):
 
     async def execute(self, action: Action, timeout: float | None = None) -> Any:
         """Run ``action`` now, where it belongs, and return its result (raise its error): a
-        component action of a component process through its ``execute_method`` service (the
-        action's static arguments as JSON), anything else here. ``timeout`` (or the action's own)
-        bounds a call to another process."""
+        component action of a component process through its ``execute_method`` handler (the
+        action's static arguments as JSON), anything else here. A component action's result is
+        converted by one rule in every placement (``aiosugar._component.results``: a tuple is a
+        list, a ROS message a message, a value that cannot cross a process raises
+        ``ResultNotSendableError``); what it raised is raised as it was in the launcher's process
+        and as a ``RemoteActionError`` of that type's name from a component process. ``timeout``
+        (or the action's own) bounds a call to another process. A component's method that is not
+        decorated with ``@component_action`` is refused (``TypeError``) in every placement."""
+        check_exposed(action.method, "execute")
         if self._monitor is None:
             raise RuntimeError("the launcher is not running: use 'async with launcher' first")
         name = component_of(action)
         if name in self._processes and lifecycle_target(action) is None:
             return await self._execute_remote(name, action, timeout or action.timeout)
         outcome = await self._monitor.engine.execute(action)  # bound there (see ``_bound_here``)
+        if name is not None:  # a component's result is what it would be from its own process
+            results.cross(outcome, name, action.method.__name__)
         if outcome.error is not None:
             raise outcome.error
         return outcome.result
@@ -509,23 +529,20 @@ class Launcher(AsyncResource):
         if not call.done():
             call.cancel()
             raise ProcessExitedError(f"component '{name}' exited while running '{what}'")
-        return execute_method.result_of(call.result(), name, request.name)
+        return execute_method.result_of_reply(call.result(), name, request.name)
 
     async def _call_when_attached(self, process: Any, request: ExecuteMethod.Request,
-                                  timeout: float | None) -> ExecuteMethod.Response:
+                                  timeout: float | None) -> Any:
         """Run ``request`` in ``process`` over its control channel, once its component is
         attached: only the process instance this launcher spawned can answer it (another node of
         the same name on the ROS graph never does)."""
         await process.attached()  # raced with the process's exit by the caller
         try:
             async with asyncio.timeout(timeout):
-                reply = await process.execute(request.name, request.kwargs_json)
+                return await process.execute(request.name, request.kwargs_json)
         except TimeoutError:
             raise TimeoutError(f"component '{process.name}' did not answer '{request.name}' within "
                                f"{timeout} s") from None
-        return ExecuteMethod.Response(success=bool(reply.get("success")),
-                                      error_msg=str(reply.get("error_msg", "")),
-                                      response_json=str(reply.get("response_json", "")))
 
     def bringup(self) -> None:
         """Run until SIGINT or SIGTERM (blocking; uvloop when installed); a signal during the
@@ -536,6 +553,27 @@ class Launcher(AsyncResource):
     async def _serve(self) -> None:
         async with self:
             await self.shutdown_requested.wait()  # or a signal cancels this task
+
+
+async def _execute_here(component: BaseComponent, request: ExecuteMethod.Request,
+                        timeout: float | None) -> Any:
+    """Run ``request`` in ``component`` (in this process) as its process would, within ``timeout`` s."""
+    try:
+        async with asyncio.timeout(timeout):
+            reply = await execute_method.reply(component, request.name, request.kwargs_json)
+    except TimeoutError:
+        raise TimeoutError(f"component '{component.node_name}' did not answer '{request.name}' within "
+                           f"{timeout} s") from None
+    return execute_method.result_of_reply(reply, component.node_name, request.name)
+
+
+def _check_exposed(event: Event, action_or_list: Action | Iterable[Action]) -> list[Action]:
+    """The actions of ``event``; ``TypeError`` for a component's undecorated method among them."""
+    actions = [action_or_list] if isinstance(action_or_list, Action) else list(action_or_list)
+    for action in actions:
+        if isinstance(action, Action):
+            check_exposed(action.method, f"event '{getattr(event, 'name', event)}'")
+    return actions
 
 
 def _one_line(name: str, error: BaseException) -> str:
