@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 from .._core.resources import AsyncResource
@@ -87,6 +88,22 @@ class Publisher(Protocol):
 
     def publish(self, msg: Any) -> None:
         """Send ``msg`` (of the publisher's type); never blocks the loop."""
+
+    def get_subscription_count(self) -> int:
+        """How many subscriptions are matched with this publisher now (a message published
+        before a subscription is matched does not reach it)."""
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A publisher or a subscription of a topic, as the ROS graph shows it: the fully qualified
+    name of its ``node``, its message ``type`` (``pkg/msg/Name``) and its QoS: ``reliable``
+    (False: best effort) and ``transient_local`` (False: volatile)."""
+
+    node: str
+    type: str
+    reliable: bool
+    transient_local: bool
 
 
 class ServiceClient(Protocol):
@@ -226,6 +243,26 @@ class RosNode(ABC):
         """Fully qualified names of the nodes in the ROS graph as this process has discovered it
         so far (its own included; a name once per node that bears it). Discovery takes time: a
         node of another process may not be listed yet."""
+
+    @abstractmethod
+    def topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        """Every topic of the ROS graph as this process has discovered it so far, by name, with
+        the message types (``pkg/msg/Name``) its endpoints use (more than one when they
+        disagree); hidden topics included."""
+
+    @abstractmethod
+    def service_names_and_types(self, node: str | None = None) -> list[tuple[str, list[str]]]:
+        """Every service discovered so far (``node``: only those the node of that fully
+        qualified name serves), by name, with its types (``pkg/srv/Name``)."""
+
+    @abstractmethod
+    def publishers_of(self, topic: str) -> list[Endpoint]:
+        """The publishers of the fully qualified ``topic`` discovered so far (none when the
+        graph knows no such topic)."""
+
+    @abstractmethod
+    def subscribers_of(self, topic: str) -> list[Endpoint]:
+        """The subscriptions of the fully qualified ``topic`` discovered so far."""
 
     @abstractmethod
     async def node_answers(self, fully_qualified_name: str, timeout: float, *,

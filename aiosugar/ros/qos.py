@@ -5,9 +5,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .abc import Endpoint
 
 
 def reliable(depth: int = 10) -> QoSProfile:
@@ -37,4 +40,16 @@ def qos_from_dict(data: dict[str, Any]) -> QoSProfile:
         raise ValueError(f"invalid QoS {data!r}: {exc}") from None
 
 
-__all__ = ["QoSProfile", "is_qos", "qos_from_dict", "qos_to_dict", "reliable"]
+def matching(publishers: Sequence[Endpoint], depth: int = 10) -> QoSProfile:
+    """A subscription profile that receives from every one of ``publishers``: best effort if
+    any of them is, transient local only if all of them are (and there is one), keep the last
+    ``depth`` messages."""
+    profile = reliable(depth)
+    if any(not p.reliable for p in publishers):
+        profile.reliability = ReliabilityPolicy.BEST_EFFORT
+    if publishers and all(p.transient_local for p in publishers):
+        profile.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    return profile
+
+
+__all__ = ["QoSProfile", "is_qos", "matching", "qos_from_dict", "qos_to_dict", "reliable"]

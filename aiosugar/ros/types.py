@@ -51,6 +51,12 @@ def type_name(cls: type) -> str:
     return f"{module[0]}/{module[1]}/{cls.__name__}"
 
 
+def short_type_names(kind: Kind = "msg") -> list[str]:
+    """The bare names ``resolve_type`` takes for ``kind`` (those of ``SHORT_NAME_PACKAGES``
+    installed here), sorted."""
+    return sorted(_short_names(kind))
+
+
 def _is_kind(cls: type, kind: Kind) -> bool:
     if kind == "msg":
         return hasattr(cls, "get_fields_and_field_types") and hasattr(cls, "_TYPE_SUPPORT")

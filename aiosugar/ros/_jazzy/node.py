@@ -7,11 +7,11 @@ from collections.abc import Awaitable, Callable
 from typing import Any
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.node import Node
+from rclpy.node import Node, NodeNameNonExistentError
 from rclpy.qos import QoSProfile, qos_profile_services_default
 from rclpy.type_support import check_is_valid_srv_type
 
-from ..abc import LOG_LEVEL_NAMES, GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
+from ..abc import LOG_LEVEL_NAMES, Endpoint, GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
 from ..errors import ServerLostError, ServiceUnavailableError
 from ..timers import LoopTimer
 from ..types import resolve_type
@@ -124,6 +124,25 @@ class JazzyNode(RosNode):
     def node_names(self) -> list[str]:
         return self.rcl.get_fully_qualified_node_names()
 
+    def topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        return sorted(self.rcl.get_topic_names_and_types())
+
+    def service_names_and_types(self, node: str | None = None) -> list[tuple[str, list[str]]]:
+        if node is None:
+            return sorted(self.rcl.get_service_names_and_types())
+        namespace, _, name = node.rstrip("/").rpartition("/")
+        try:
+            found = self.rcl.get_service_names_and_types_by_node(name, namespace or "/")
+        except NodeNameNonExistentError:  # not (or no longer) in the graph
+            return []
+        return sorted(found)
+
+    def publishers_of(self, topic: str) -> list[Endpoint]:
+        return [_endpoint(info) for info in self.rcl.get_publishers_info_by_topic(topic)]
+
+    def subscribers_of(self, topic: str) -> list[Endpoint]:
+        return [_endpoint(info) for info in self.rcl.get_subscriptions_info_by_topic(topic)]
+
     async def node_answers(self, fully_qualified_name: str, timeout: float, *,
                            discover: bool = False) -> bool | None:
         from rcl_interfaces.srv import ListParameters
@@ -168,3 +187,13 @@ class JazzyNode(RosNode):
             timer.cancel()
         self._on_destroy(self)
         self.rcl.destroy_node()
+
+
+def _endpoint(info: Any) -> Endpoint:
+    """An ``Endpoint`` of rclpy's ``TopicEndpointInfo``."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    namespace = info.node_namespace.rstrip("/")
+    return Endpoint(node=f"{namespace}/{info.node_name}", type=info.topic_type,
+                    reliable=info.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+                    transient_local=info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
