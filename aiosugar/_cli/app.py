@@ -27,14 +27,16 @@ EXIT_FAILURE = 1
 #: the exit code of bad input: a missing file, an unknown name, an option that does not apply
 EXIT_USAGE = 2
 #: the modules that register commands on ``app``, imported by ``main`` (in help order)
-COMMAND_MODULES: tuple[str, ...] = ("aiosugar._cli.inspect",)
+COMMAND_MODULES: tuple[str, ...] = ("aiosugar._cli.inspect", "aiosugar._cli.call", "aiosugar._cli.param",
+                                    "aiosugar._cli.lifecycle", "aiosugar._cli.topic")
 
 #: ``--json``: print the listing as one JSON document on stdout instead of tables
 JsonOption = Annotated[bool, typer.Option("--json", help="Print the same data as JSON on stdout.")]
 
 app = typer.Typer(
     name="aiosugar",
-    help="See and drive aiosugar systems: inspect a recipe's routing without starting ROS.",
+    help="See and drive aiosugar systems: inspect a recipe's routing without starting ROS; call, "
+         "configure and watch a running one over ROS.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
