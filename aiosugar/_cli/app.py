@@ -62,9 +62,10 @@ class CliError(Exception):
         sys.stderr.flush()
 
 
-def close_matches(name: str, candidates: Iterable[str], n: int = 5) -> list[str]:
-    """The candidates that read like ``name``, best first (``difflib``, as Python's own hints)."""
-    return difflib.get_close_matches(name, list(dict.fromkeys(candidates)), n=n, cutoff=0.5)
+def close_matches(name: str, candidates: Iterable[str], n: int = 5, cutoff: float = 0.5) -> list[str]:
+    """The candidates that read like ``name``, best first (``difflib``, as Python's own hints;
+    ``cutoff`` is its similarity threshold, 0 to 1)."""
+    return difflib.get_close_matches(name, list(dict.fromkeys(candidates)), n=n, cutoff=cutoff)
 
 
 def unknown(what: str, name: str, candidates: Iterable[str]) -> CliError:

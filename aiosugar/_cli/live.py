@@ -40,6 +40,9 @@ LISTING_MIN_S = 1.0
 #: ... and then until what it lists has not changed for this long (within the deadline)
 LISTING_SETTLE_S = 0.5
 
+#: how alike a full name must be to be a close match of another (they share their namespaces)
+FULL_NAME_CUTOFF = 0.8
+
 #: ``--namespace``: the namespace relative names are resolved in
 NamespaceOption = Annotated[str, typer.Option(
     "--namespace", "-n", help="Resolve relative names in this namespace (default: find them in any).")]
@@ -104,11 +107,13 @@ def resolve(name: str, namespace: str, known: Iterable[str], what: str) -> str |
 
 
 def unknown_name(what: str, name: str, known: Iterable[str]) -> CliError:
-    """An unknown ``what`` ``name`` with its close matches among ``known`` (full names; their last
-    parts for a bare name), in one line."""
+    """An unknown ``what`` ``name`` with its close matches among ``known`` (full names, which share
+    their namespaces, by a stricter likeness; their last parts for a bare name), in one line."""
     known = sorted(set(known))
-    candidates = known if "/" in name else [full.rsplit("/", 1)[-1] for full in known]
-    matches = close_matches(name, candidates)
+    if "/" in name:
+        matches = close_matches(name, known, cutoff=FULL_NAME_CUTOFF)
+    else:
+        matches = close_matches(name, [full.rsplit("/", 1)[-1] for full in known])
     hint = f" (close matches: {', '.join(matches)})" if matches else ""
     return CliError(f"unknown {what} '{name}'{hint}", EXIT_USAGE)
 
