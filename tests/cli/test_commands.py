@@ -218,6 +218,29 @@ def test_topic_echo_and_hz(system: System) -> None:
     assert "Hz over 5 messages" in ok("topic", "hz", "/cli/count", "-c", "5")
 
 
+def test_topic_echo_streams_until_its_timeout_or_ctrl_c(system: System) -> None:
+    # without --count: a stream, ended by --timeout (exit 0) ...
+    lines = ok("topic", "echo", "count", "--json", "--timeout", "1.5").splitlines()
+    streamed = [json.loads(line) for line in lines]
+    assert streamed and all(set(msg) == {"data"} for msg in streamed)
+    # ... or by Ctrl-C (exit 130), once it has printed
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    echo = subprocess.Popen([sys.executable, "-m", "aiosugar", "topic", "echo", "count", "--json"], env=env,
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert echo.stdout is not None
+        assert select.select([echo.stdout], [], [], TIMEOUT_S)[0], "echo printed nothing"
+        assert json.loads(echo.stdout.readline())["data"] > 0
+        echo.send_signal(signal.SIGINT)
+        assert echo.wait(TIMEOUT_S) == 130
+    finally:
+        if echo.poll() is None:
+            echo.kill()
+            echo.wait()
+        echo.stdout.close()
+        echo.stderr.close()
+
+
 def test_topic_pub_reaches_a_component(system: System) -> None:
     done = ok("topic", "pub", "command", "String", "{data: hello}")
     assert done.strip() == "published 1 std_msgs/msg/String message(s) on /cli/command"
