@@ -11,7 +11,8 @@ putting messages on one (the part of ``ros2 topic`` a pip install lacks).
   ``std_msgs/msg/Float32``). ``TOPIC`` is resolved as the other commands resolve it when the
   graph shows it within the discovery window (its type must then be ``TYPE``), else by ROS's
   rules in ``--namespace`` (a new topic). It waits for ``--wait-matching`` subscriptions
-  (default 1) first, so that the first message is heard.
+  (default 1) first, so that the first message is heard, and for the messages to be
+  acknowledged (``ACK_S``) before it exits.
 - ``hz TOPIC``: the rate over ``--count`` messages.
 
 Deadlines: ``echo`` and ``hz`` with ``--count`` must get their messages within ``--timeout``
@@ -58,6 +59,8 @@ _OptionalTimeout = Annotated[float | None, typer.Option(
     "interrupted).", show_default=False)]
 _Count = Annotated[int | None, typer.Option("--count", "-c", help="Stop after this many messages.",
                                             show_default=False)]
+#: seconds ``pub`` waits for its messages to be acknowledged before it exits
+ACK_S = 2.0
 #: messages ``hz`` measures unless ``--count`` says otherwise
 DEFAULT_HZ_COUNT = 20
 
@@ -232,6 +235,9 @@ def pub_command(topic: _TopicArgument,
                     published[0] += 1
         except TimeoutError:  # the duration of publishing at --rate without --count
             pass
+        if published[0] and not await node.acknowledged(publisher, ACK_S):
+            print(f"aiosugar: not every message on '{full}' was acknowledged within {ACK_S:g} s",
+                  file=sys.stderr)
         return full
 
     try:

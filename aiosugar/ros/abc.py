@@ -203,6 +203,12 @@ class RosNode(ABC):
         """A publisher whose ``publish(msg)`` may be called from the loop (it does not block)."""
 
     @abstractmethod
+    async def acknowledged(self, publisher: Publisher, timeout: float) -> bool:
+        """Whether every message ``publisher`` sent is acknowledged by the subscriptions matched
+        with it, waited for up to ``timeout`` s on the loop (True at once for a best-effort
+        publisher); what a process that publishes and then exits awaits before it goes."""
+
+    @abstractmethod
     def unpublish(self, publisher: Publisher) -> None:
         """Destroy a publisher made by ``publisher`` (publishing on it afterwards raises)."""
 

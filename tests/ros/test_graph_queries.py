@@ -42,6 +42,21 @@ async def test_topics_services_and_endpoints_as_the_graph_shows_them(ros) -> Non
     assert listener.publishers_of("/graph/nothing") == [] == listener.subscribers_of("/graph/nothing")
 
 
+async def test_published_messages_are_acknowledged_by_a_matched_subscription(ros) -> None:
+    talker, listener = ros.create_node("ack_talker"), ros.create_node("ack_listener")
+    received: list[int] = []
+    publisher = talker.publisher("/acked", Int32, 10)
+    listener.subscribe("/acked", Int32, 10, handler=lambda msg: received.append(msg.data))
+    await wait_for_graph(lambda: publisher.get_subscription_count() == 1, 10.0, "the subscription")
+    for data in range(3):
+        publisher.publish(Int32(data=data))
+    assert await talker.acknowledged(publisher, 5.0) is True
+    await wait_for_graph(lambda: len(received) == 3, 5.0, "the messages")
+    lossy = qos.reliable(1)
+    lossy.reliability = qos.ReliabilityPolicy.BEST_EFFORT
+    assert await talker.acknowledged(talker.publisher("/lossy", Int32, lossy), 0.0) is True
+
+
 def test_the_matching_profile_hears_every_publisher() -> None:
     reliable = Endpoint("/a", "std_msgs/msg/Int32", reliable=True, transient_local=True)
     lossy = Endpoint("/b", "std_msgs/msg/Int32", reliable=False, transient_local=False)

@@ -12,7 +12,8 @@ from rclpy.qos import QoSProfile, qos_profile_services_default
 from rclpy.type_support import check_is_valid_srv_type
 
 from ..abc import LOG_LEVEL_NAMES, Endpoint, GoalHandle, MessageHandler, QoS, RosNode, ServiceHandler
-from ..errors import ServerLostError, ServiceUnavailableError
+from ..errors import GraphTimeoutError, ServerLostError, ServiceUnavailableError
+from ..graph import wait_for_graph
 from ..timers import LoopTimer
 from ..types import resolve_type
 from . import services
@@ -62,6 +63,16 @@ class JazzyNode(RosNode):
 
     def publisher(self, topic: str, msg_type: Any, qos: QoS = 10) -> Any:
         return self.rcl.create_publisher(resolve_type(msg_type, "msg"), topic, qos)
+
+    async def acknowledged(self, publisher: Any, timeout: float) -> bool:
+        from rclpy.duration import Duration
+
+        at_once = Duration(seconds=0)
+        try:
+            return await wait_for_graph(lambda: publisher.wait_for_all_acked(at_once), timeout,
+                                        "acknowledgements")
+        except GraphTimeoutError:
+            return False
 
     def unpublish(self, publisher: Any) -> None:
         self.rcl.destroy_publisher(publisher)
