@@ -14,6 +14,7 @@ from rclpy.signals import SignalHandlerOptions
 from ..abc import RosBridge
 from ..errors import BridgeClosedError
 from ..executors import DEFAULT_EXECUTOR, ExecutorKind, check_executor_kind
+from ..names import check_node_name, normalize_namespace
 from .executor import ExecutorThread
 from .inbox import Inbox
 from .lifecycle import JazzyLifecycleNode
@@ -100,13 +101,14 @@ class JazzyBridge(RosBridge):
 
     def create_node(self, name: str, namespace: str = "", **node_options: Any) -> JazzyNode:
         thread, inbox = self._running()
-        rcl = Node(name, namespace=namespace or None, context=self._context, **node_options)
+        rcl = Node(name, namespace=_checked(name, namespace), context=self._context, **node_options)
         return self._register(JazzyNode(rcl, inbox, self._forget), thread)
 
     def create_lifecycle_node(self, name: str, namespace: str = "", hooks: Any = None,
                               **node_options: Any) -> JazzyLifecycleNode:
         thread, inbox = self._running()
-        rcl = LifecycleNode(name, namespace=namespace or None, context=self._context, **node_options)
+        rcl = LifecycleNode(name, namespace=_checked(name, namespace), context=self._context,
+                            **node_options)
         node = JazzyLifecycleNode(rcl, inbox, self._forget, hooks)
         return self._register(node, thread)
 
@@ -124,3 +126,12 @@ class JazzyBridge(RosBridge):
         if self._thread is None or self._inbox is None:
             raise BridgeClosedError("the ROS bridge is not running: use 'async with Bridge()' first")
         return self._thread, self._inbox
+
+
+def _checked(name: str, namespace: str) -> str:
+    """The absolute namespace of a new node, its name and namespace checked first (rclpy's
+    ``InvalidNodeNameException`` / ``InvalidNamespaceException``): a node that rclpy fails to
+    create while the executor thread runs can deadlock the two (rclpy warns from inside the
+    failed constructor)."""
+    check_node_name(name)
+    return normalize_namespace(namespace)
