@@ -266,6 +266,8 @@ class FallbackRunner:
                 log.info("%s: fallback %s '%s' (attempt %d) recovered the component", self._owner, slot,
                          action.name, number)
                 self._status.set_healthy()
+            elif slot == GIVEUP and outcome.ok:  # it reports the giveup: done, whatever it returned
+                log.info("%s: fallback %s '%s' (attempt %d) ran", self._owner, slot, action.name, number)
             elif not self._status.is_healthy:
                 log.warning("%s: fallback %s '%s' (attempt %d) failed: %s", self._owner, slot, action.name,
                             number, error or f"returned {outcome.result!r}")
