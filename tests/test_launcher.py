@@ -188,8 +188,5 @@ async def test_bridge_delivers_to_a_late_component_once_and_not_again_after_a_re
 async def test_activation_list_and_reserved_names_are_checked(worker: Worker) -> None:
     with pytest.raises(ValueError, match="is to be activated but is not among"):
         Launcher().add_pkg([worker], components_to_activate_on_start=[Worker("elsewhere")])
-    monitor_named = Worker("monitor")
-    launcher = Launcher()
-    launcher.add_pkg([monitor_named])
-    with pytest.raises(ValueError, match="cannot be named 'monitor'"):
-        launcher.routing()
+    with pytest.raises(ValueError, match="cannot be named 'monitor'"):  # where it is given
+        Launcher().add_pkg([Worker("monitor")])

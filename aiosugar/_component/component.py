@@ -24,7 +24,7 @@ import anyio
 import attrs
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method
+from aiosugar._component import declared, execute_method
 from aiosugar._component.config import ComponentConfig
 from aiosugar._component.decorators import component_action
 from aiosugar._component.fallbacks import ComponentFallbacks, FallbackRunner, FallbacksState
@@ -80,24 +80,48 @@ class BaseComponent:
         instance._init_args = (args, kwargs)  # how to construct it again in a child process
         return instance
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "__init__" in cls.__dict__:  # what it sets is part of what construction leaves
+            cls.__init__ = declared.wrap_init(cls.__dict__["__init__"])  # type: ignore[method-assign]
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        declared.note_assignment(self, name)
+        super().__setattr__(name, value)
+
+    def _runs_elsewhere(self, elsewhere: bool) -> None:
+        """While a launcher runs this component in a process of its own, this object is its
+        declaration only: a public attribute set on it is refused (``declared.refuse_elsewhere``)."""
+        declared.mark_elsewhere(self, elsewhere)
+
     def __reduce__(self) -> tuple[Any, ...]:
         """A component travels to its process as its class, its constructor arguments, its
-        current config, fallbacks and the events added to it: the child constructs it again (so
-        its ``__init__`` runs there), and bound methods in the same pickle resolve to that
-        instance. Fallbacks travel in the state, not as constructor arguments (a constructor
-        argument that is a ``ComponentFallbacks`` is sent as None), because their actions are
-        usually the component's own methods: the instance must exist before they are read."""
+        current config, fallbacks, the events added to it, and every public attribute that
+        differs from what its constructor left (``aiosugar._component.declared``: set or changed
+        by the recipe or the launcher since, ``config_file``, ``inputs``, ``main_srv_name`` ...
+        included): the child constructs it again (so its ``__init__`` runs there), then sets
+        those, and bound methods in the same pickle resolve to that instance. Fallbacks travel in
+        the state, not as constructor arguments (a constructor argument that is a
+        ``ComponentFallbacks`` is sent as None), because their actions are usually the
+        component's own methods: the instance must exist before they are read."""
         args, kwargs = self._init_args
         args = tuple(_without_fallbacks(value) for value in args)
         kwargs = {key: _without_fallbacks(value) for key, value in kwargs.items()}
-        return (_construct, (type(self), args, kwargs),
-                {"config": self.config, "events": self._events, "fallbacks": self._fallbacks})
+        state = {"config": self.config, "events": self._events, "fallbacks": self._fallbacks,
+                 "warned": self._config_warnings}
+        if not self.__dict__.get(declared.DIGESTING):  # not a digest of one of its own attributes
+            state["declared"] = declared.changed(self, _TRAVELS_APART, self.node_name)
+        return (_construct, (type(self), args, kwargs), state)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.config = state["config"]
+        for name, value in state.get("declared", {}).items():
+            object.__setattr__(self, name, value)
+        self._config_warnings |= state.get("warned", set())
         self._events = state["events"]
         self.fallbacks = state["fallbacks"]
 
+    @declared.wrap_init
     def __init__(self, component_name: str, inputs: Iterable[Topic] | None = None,
                  outputs: Iterable[Topic] | None = None, config: ComponentConfig | None = None,
                  config_file: str | None = None, fallbacks: Any = None, main_action_type: Any = None,
@@ -116,8 +140,10 @@ class BaseComponent:
         self.outputs = _topics(outputs, "outputs")
         self.config = config or ComponentConfig()
         self.config_file = config_file
+        #: (file, key) pairs of unknown keys already warned about (each is warned about once)
+        self._config_warnings: set[tuple[str, str]] = set()
         if config_file is not None:
-            self.config = self.config.updated_from_file(config_file, component_name)
+            self.config = self._config_from_file(config_file)
         self.publishers_dict: dict[str, Any] = {}
         self.inputs_msgs: dict[str, Any] = {}
         self._events: list[tuple[Event, list[Action]]] = []
@@ -243,8 +269,7 @@ class BaseComponent:
 
     async def _configure(self) -> bool | None:
         if self.config_file is not None:  # re-read on every configure, as Sugarcoat does
-            self._use_config(await anyio.to_thread.run_sync(self.config.updated_from_file,
-                                                            self.config_file, self.node_name))
+            self._use_config(await anyio.to_thread.run_sync(self._config_from_file, self.config_file))
         result = await self._user("custom_on_configure")
         self.health_status.set_healthy()
         return result
@@ -526,6 +551,12 @@ class BaseComponent:
         self._use_config(config)
         return await self._start()
 
+    def _config_from_file(self, path: str) -> ComponentConfig:
+        """The current configuration with the values ``path`` gives this component (see
+        ``ComponentConfig.updated_from_file``); an unknown key is warned about once per file, in
+        whichever process reads it first."""
+        return self.config.updated_from_file(path, self.node_name, warned=self._config_warnings)
+
     def check_config(self, config: ComponentConfig) -> None:
         """Refuse (``ValueError``) a configuration this component cannot run with: beyond the
         config class's own validation, a ``server`` / ``action_server`` run type needs the
@@ -584,7 +615,7 @@ class BaseComponent:
         the state it was in (configure, then activate if it was active); with it, the new values
         apply in place."""
         if isinstance(new_config, str):
-            config = self.config.updated_from_file(new_config, self.node_name)
+            config = self._config_from_file(new_config)
             config_file: str | None = new_config
         elif isinstance(new_config, dict):
             config, config_file = self.config.updated(new_config), None
@@ -637,6 +668,9 @@ class BaseComponent:
     async def _execute_method(self, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
         return await execute_method.answer(self, request)
 
+
+#: what ``__reduce__`` sends in its own entries, not as changed attributes
+_TRAVELS_APART = frozenset({"config"})
 
 #: lifecycle states in which fallbacks do not run
 _NO_FALLBACKS = ("finalized", "detached")

@@ -71,13 +71,20 @@ class ComponentConfig:
         """The configuration of ``component_name`` in ``path`` (common section, then its own)."""
         return cls().updated_from_file(path, component_name)
 
-    def updated_from_file(self: C, path: str | Path, component_name: str) -> C:
+    def updated_from_file(self: C, path: str | Path, component_name: str,
+                          warned: set[tuple[str, str]] | None = None) -> C:
         """A copy of this configuration with the values ``path`` gives ``component_name``, typed
-        and validated; ``ConfigError`` naming the file, the component and every wrong value."""
+        and validated; ``ConfigError`` naming the file, the component and every wrong value. An
+        unknown top-level key is logged (a warning) and skipped; with ``warned``, only one whose
+        ``(path, key)`` is not in it yet, added then (a component warns once per file and key)."""
         values = read_sections(path, component_name)
         known = {field.name for field in attrs.fields(type(self))}
         unknown = sorted({key for key in values if key.partition(".")[0] not in known})
         for key in unknown:
+            if warned is not None:
+                if (str(path), key) in warned:
+                    continue
+                warned.add((str(path), key))
             log.warning("%s: unknown key '%s' for %s in %s; skipped", component_name, key,
                         type(self).__name__, path)
         try:

@@ -39,6 +39,7 @@ from aiosugar._procs.respawn import RespawnPolicy
 from aiosugar._procs.supervision import PROCESS_GIVEUP, ComponentProcesses
 from aiosugar.ros import Bridge, ServerLostError
 from aiosugar.ros.executors import DEFAULT_EXECUTOR, ExecutorKind, check_executor_kind
+from aiosugar.ros.names import normalize_namespace
 
 log = logging.getLogger("aiosugar.launcher")
 
@@ -72,6 +73,7 @@ class Launcher:
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None, executor: ExecutorKind = DEFAULT_EXECUTOR) -> None:
+        self._running = False
         self.namespace = namespace
         #: the executor kind of the launcher's bridge and of every component process's bridge
         self.executor: ExecutorKind = check_executor_kind(executor)
@@ -100,12 +102,36 @@ class Launcher:
         #: set by the ``shutdown`` action; ``bringup()`` returns when it is
         self.shutdown_requested = asyncio.Event()
 
+    @property
+    def namespace(self) -> str:
+        """The namespace of every node of the system (absolute: ``robot`` and ``a/b`` are taken
+        from the root, as ROS takes them, so ``/robot`` and ``/a/b``; ``""`` is ``/``); an invalid
+        one raises rclpy's ``InvalidNamespaceException`` when it is set."""
+        return self._namespace
+
+    @namespace.setter
+    def namespace(self, namespace: str) -> None:
+        self._namespace = normalize_namespace(namespace)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if not name.startswith("_"):
+            self._refuse_while_running(f"set its {name}")
+        super().__setattr__(name, value)
+
+    def _refuse_while_running(self, what: str) -> None:
+        """The declaration is read once, by ``async with``: a change while it runs is refused."""
+        if self.__dict__.get("_running"):
+            raise RuntimeError(f"the launcher is running: {what} before 'async with launcher' (or "
+                               "bringup()), or in a launcher of its own")
+
     def add_pkg(self, components: Sequence[BaseComponent], events_actions: dict[Event, Any] | None = None,
                 multiprocessing: bool = False, activate_all_components_on_start: bool = True,
                 components_to_activate_on_start: Sequence[BaseComponent] | None = None,
                 ros_log_level: str | None = None) -> None:
-        """Add components (and events with their actions); refused at once if it cannot work.
+        """Add components (and events with their actions); refused at once if it cannot work,
+        and while the launcher runs (``RuntimeError``: it starts what it was given by then).
         With ``multiprocessing=True`` each of these components runs in a process of its own."""
+        self._refuse_while_running("add components")
         if ros_log_level is not None and ros_log_level.lower() not in LOG_LEVELS:
             raise ValueError(f"ros_log_level must be one of {', '.join(LOG_LEVELS)}, not {ros_log_level!r}")
         known = {component.node_name for component in self._components}
@@ -114,6 +140,9 @@ class Launcher:
                 raise TypeError(f"add_pkg: expected components, not {component!r}")
             if component.node_name in known:
                 raise ValueError(f"add_pkg: two components are named '{component.node_name}'")
+            if component.node_name == MONITOR_NODE:
+                raise ValueError(f"add_pkg: a component cannot be named '{MONITOR_NODE}': the Monitor's "
+                                 "node is")
             known.add(component.node_name)
         to_activate = list(components_to_activate_on_start if components_to_activate_on_start is not None
                            else components if activate_all_components_on_start else [])
@@ -129,14 +158,16 @@ class Launcher:
                 self._in_child.add(component.node_name)
             if self.config_file is not None and component.config_file is None:
                 component.config_file = self.config_file
-                component.config = component.config.updated_from_file(self.config_file, component.node_name)
+                component.config = component._config_from_file(self.config_file)
         self._components.extend(components)
         self._to_activate += [component for component in to_activate if component not in self._to_activate]
         for event, actions in (events_actions or {}).items():
             self.on(event, actions)
 
     def on(self, event: Event, action_or_list: Action | Iterable[Action]) -> None:
-        """Run the action(s) when ``event`` fires (merged with earlier ones for the same event)."""
+        """Run the action(s) when ``event`` fires (merged with earlier ones for the same event);
+        ``RuntimeError`` while the launcher runs (its routing is made by ``async with``)."""
+        self._refuse_while_running("add events")
         actions = [action_or_list] if isinstance(action_or_list, Action) else list(action_or_list)
         self._events_actions.setdefault(event, []).extend(actions)
 
@@ -151,7 +182,9 @@ class Launcher:
         budget comes back after ``stable_period`` s of running); configured and activated again
         if they were active, with their routed events. A process whose heartbeat stops for
         ``liveness_timeout`` s (hung, stopped) is killed and respawned the same way. A process
-        given up on is reported on ``Launcher.PROCESS_GIVEUP`` (write an event on it)."""
+        given up on is reported on ``Launcher.PROCESS_GIVEUP`` (write an event on it).
+        ``RuntimeError`` while the launcher runs."""
+        self._refuse_while_running("set its respawn policy")
         if liveness_timeout is not None and not is_positive_finite(liveness_timeout):
             raise ValueError(f"liveness_timeout must be a positive number of seconds or None, "
                              f"not {liveness_timeout!r}")
@@ -168,7 +201,19 @@ class Launcher:
             raise RuntimeError("a component process is importing the recipe to find its classes, and the "
                                "recipe starts a launcher at import: put that under "
                                "'if __name__ == \"__main__\":'")
+        if self._running:
+            raise RuntimeError("the launcher is running already")
         plan = self.routing()  # every routing error before anything starts
+        self._running = True
+        try:
+            return await self._start(plan)
+        except BaseException:
+            for component in self._components:
+                component._runs_elsewhere(False)
+            self._running = False
+            raise
+
+    async def _start(self, plan: RoutingPlan) -> Launcher:
         routed = self._component_routes(plan)
         in_child = [component for component in self._components if component.node_name in self._in_child]
         self._specs = {component.node_name: spec.ProcessSpec(
@@ -176,6 +221,8 @@ class Launcher:
                            self._log_levels.get(component.node_name), executor=self.executor)
                        for component in in_child}
         specs = {name: spec.encode(process_spec) for name, process_spec in self._specs.items()}
+        for component in in_child:  # from now on its declaration: what is set on it is refused
+            component._runs_elsewhere(True)
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
@@ -390,6 +437,14 @@ class Launcher:
     async def __aexit__(self, *exc_info: Any) -> None:
         """Stop the Monitor first (no action may start a component being shut down), then the
         components and their processes, and close the bridge whatever failed before."""
+        try:
+            await self._shut_down()
+        finally:
+            for component in self._components:
+                component._runs_elsewhere(False)
+            self._running = False
+
+    async def _shut_down(self) -> None:
         try:
             if self._monitor is not None:
                 monitor, self._monitor = self._monitor, None
