@@ -64,7 +64,11 @@ class Launcher:
     ``on_process_fail`` a process that dies during the bringup is respawned like any other
     first, and the bringup waits for it). ``bringup()`` does the same, blocking until
     SIGINT/SIGTERM (uvloop when installed). ``config_file`` configures every component that has
-    none of its own (its section, over the common ``/**`` one). ``executor`` is the bridge executor
+    none of its own (its section, over the common ``/**`` one), wherever it runs: it becomes the
+    component's ``config_file``, read again on every configure. ``namespace`` is made absolute
+    (a relative one is taken from the root, as ROS takes it); an invalid one raises rclpy's
+    ``InvalidNamespaceException``. The declaration is read by ``async with``: declaring more
+    while the launcher runs raises ``RuntimeError``. ``executor`` is the bridge executor
     kind of the launcher and of every component process (``"waitset"``, ``"events"`` or
     ``"single"``, see ``Bridge``); any other value raises ``ValueError`` here."""
 
