@@ -436,3 +436,11 @@ async def test_an_attribute_set_while_the_component_runs_takes_effect_or_is_refu
                 declared.threshold = 9.0
             assert (await launcher.execute(Action(declared.described)))["threshold"] == 1.0
     declared.threshold = 9.0  # a declaration again once the launcher is down
+
+
+def test_a_components_name_is_set_by_its_constructor_only() -> None:
+    """Its status and main service names derive from it: a rename is refused in any placement."""
+    declared = Declared()
+    with pytest.raises(AttributeError, match="component 'declared': 'node_name' is set by the constructor"):
+        declared.node_name = "renamed"
+    assert declared.node_name == "declared" and declared.health_status.component == "declared"

@@ -12,6 +12,9 @@ outermost ``__init__`` returns. An attribute whose value cannot be pickled is co
 in the process; one assigned after construction that cannot be pickled is refused when the
 component is sent (``ValueError`` naming it), never dropped.
 
+``node_name`` is the component's identity, set by its constructor only (its status and main
+service names derive from it): setting it afterwards raises ``AttributeError`` in any placement.
+
 While a launcher runs a component in a process of its own, the launcher's object is only its
 declaration: a public attribute set on it then is refused (``RuntimeError``) rather than lost.
 """
@@ -28,10 +31,14 @@ from typing import Any
 SNAPSHOT = "_declared_snapshot"
 #: the instance attribute holding the public names assigned after construction
 ASSIGNED = "_declared_assigned"
+#: public attributes only the constructor sets: the component's identity
+FIXED = frozenset({"node_name"})
 #: the instance attribute set while a launcher runs the component in a process of its own
 _ELSEWHERE = "_declared_elsewhere"
 #: the instance attribute counting the ``__init__`` calls under way
 _DEPTH = "_declared_init_depth"
+#: public attributes only the constructor sets: the component's identity
+FIXED = frozenset({"node_name"})
 #: the instance attribute set while digests are taken (a nested pickle of the instance then
 #: reduces to its constructor arguments only)
 DIGESTING = "_declared_digesting"
@@ -64,12 +71,16 @@ def note_assignment(instance: Any, name: str) -> None:
     while the component runs in a process of its own (see ``mark_elsewhere``)."""
     if name.startswith("_"):
         return
+    assigned = instance.__dict__.get(ASSIGNED)
+    if name in FIXED and assigned is not None:
+        raise AttributeError(f"component '{instance.node_name}': '{name}' is set by the constructor only "
+                             f"(what is derived from it, its status and main service names, would "
+                             f"disagree): construct the component with the name it is to have")
     if instance.__dict__.get(_ELSEWHERE):
         raise RuntimeError(f"component '{instance.node_name}' runs in a process of its own: '{name}' set "
                            "on this object would not reach it; set it before 'async with launcher', "
                            "change its configuration with set_param / reconfigure, or call its actions "
                            "with launcher.execute")
-    assigned = instance.__dict__.get(ASSIGNED)
     if assigned is not None:
         assigned.add(name)
 
