@@ -131,6 +131,30 @@ async def test_a_namespaced_recipe_runs_the_same_in_every_placement(
         assert waiter.result().results == [6.0]
 
 
+@slow
+@pytest.mark.parametrize(("namespace", "absolute"), [("robot", "/robot"), ("a/b", "/a/b")])
+async def test_a_respawned_component_keeps_its_launchers_relative_namespace(
+        ros: Any, namespace: str, absolute: str) -> None:
+    publisher = ros.create_node("level_source").publisher(f"{absolute}/level", Float32)
+    echo = Echo()
+    launcher = Launcher(namespace=namespace)
+    low = Event(LEVEL.msg.data < 10.0, name="low")
+    launched(launcher, [echo], RESPAWNED, events_actions={low: Action(echo.on_level, args=(LEVEL.msg.data,))})
+    async with launcher:
+        await respawn(launcher, "echo")
+        where = await launcher.execute(Action(echo.where))
+        assert where == {"node": f"{absolute}/echo", "namespace": absolute}
+        waiter = asyncio.ensure_future(launcher.wait_for(low, 30))
+        try:
+            async with asyncio.timeout(30):
+                while not waiter.done():
+                    publisher.publish(Float32(data=4.0))
+                    await asyncio.wait({waiter}, timeout=0.1)
+        finally:
+            waiter.cancel()
+        assert waiter.result().results == [8.0]
+
+
 @pytest.mark.parametrize("namespace", ["/a/b/", "robot/", "ro bot", "a//b", "~/x", "1robot"])
 def test_a_namespace_no_node_takes_is_refused_when_it_is_given(namespace: str) -> None:
     with pytest.raises(InvalidNamespaceException, match="Invalid namespace"):
@@ -300,8 +324,16 @@ async def test_an_attribute_set_after_construction_that_cannot_travel_is_refused
         async with launcher:
             assert await launcher.execute(Action(declared.echo, args=("ok",))) == "ok"
         return
-    with pytest.raises(ValueError, match=r"component 'declared': its attribute 'handle' was set after "
-                                         r"construction and cannot be sent to its process: TypeError"):
+    with pytest.raises(ValueError, match=r"component 'declared': its attribute 'handle' was set or "
+                                         r"changed after construction and cannot be sent to its process: "
+                                         r"TypeError"):
+        async with launcher:
+            pass
+    changed = Declared()
+    changed.run_listeners.append(lambda run: None)  # changed in place, into what does not pickle
+    launcher = Launcher()
+    launched(launcher, [changed], placement)
+    with pytest.raises(ValueError, match=r"its attribute 'run_listeners' was set or changed after"):
         async with launcher:
             pass
 

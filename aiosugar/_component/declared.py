@@ -9,8 +9,9 @@ launcher (its ``config_file``) — is sent with it and set on the new instance a
 
 "What the constructor left" is a digest of each public attribute's pickle, taken when the
 outermost ``__init__`` returns. An attribute whose value cannot be pickled is constructed again
-in the process; one assigned after construction that cannot be pickled is refused when the
-component is sent (``ValueError`` naming it), never dropped.
+in the process; one assigned or changed after construction that cannot be pickled (a lambda
+appended to ``run_listeners``) is refused when the component is sent (``ValueError`` naming it),
+never dropped.
 
 ``node_name`` is the component's identity, set by its constructor only (its status and main
 service names derive from it): setting it afterwards raises ``AttributeError`` in any placement.
@@ -118,10 +119,11 @@ def changed(instance: Any, skip: frozenset[str], owner: str) -> dict[str, Any]:
     for name, digest in now.items():
         before = None if snapshot is None else snapshot.get(name, b"")
         if digest is None:
-            if name in assigned or (snapshot is not None and name not in snapshot):
-                raise ValueError(f"component '{owner}': its attribute '{name}' was set after construction "
-                                 f"and cannot be sent to its process: {_why(getattr(instance, name))}")
-            continue  # constructed again there, as it was here
+            if name in assigned or (snapshot is not None and snapshot.get(name, b"") is not None):
+                raise ValueError(f"component '{owner}': its attribute '{name}' was set or changed after "
+                                 f"construction and cannot be sent to its process: "
+                                 f"{_why(getattr(instance, name))}")
+            continue  # it did not pickle after construction either: constructed again there
         if snapshot is None or digest != before or name in assigned:
             found[name] = getattr(instance, name)
     return found
