@@ -476,3 +476,19 @@ def test_a_components_name_is_set_by_its_constructor_only() -> None:
     with pytest.raises(AttributeError, match="component 'declared': 'node_name' is set by the constructor"):
         declared.node_name = "renamed"
     assert declared.node_name == "declared" and declared.health_status.component == "declared"
+
+
+@slow
+async def test_a_change_in_place_while_running_elsewhere_is_named_and_not_sent_to_a_respawn(
+        caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.WARNING, "aiosugar.launcher")
+    declared = Declared()
+    launcher = Launcher()
+    launched(launcher, [declared], RESPAWNED)
+    async with launcher:
+        declared.labels.append("while running")  # cannot be refused: it is not an assignment
+        await respawn(launcher, "declared")
+        # the respawn runs as its predecessor did: as first sent, with its reported configuration
+        assert (await launcher.execute(Action(declared.described)))["labels"] == ["built"]
+    assert ("component 'declared': labels changed in place on the launcher's object while it runs in a "
+            "process of its own: not sent") in caplog.text

@@ -17,7 +17,9 @@ never dropped.
 service names derive from it): setting it afterwards raises ``AttributeError`` in any placement.
 
 While a launcher runs a component in a process of its own, the launcher's object is only its
-declaration: a public attribute set on it then is refused (``RuntimeError``) rather than lost.
+declaration: a public attribute set on it then is refused (``RuntimeError``) rather than lost,
+and what is changed in place on it is named (``moved``) when the process is respawned, which
+runs as its predecessor did.
 """
 
 from __future__ import annotations
@@ -34,14 +36,13 @@ SNAPSHOT = "_declared_snapshot"
 ASSIGNED = "_declared_assigned"
 #: public attributes only the constructor sets: the component's identity
 FIXED = frozenset({"node_name"})
-#: the instance attribute set while a launcher runs the component in a process of its own
+#: the instance attribute holding, while a launcher runs the component in a process of its own,
+#: the digests taken when it started
 _ELSEWHERE = "_declared_elsewhere"
 #: the instance attribute counting the ``__init__`` calls under way
 _DEPTH = "_declared_init_depth"
-#: public attributes only the constructor sets: the component's identity
-FIXED = frozenset({"node_name"})
-#: the instance attribute set while digests are taken (a nested pickle of the instance then
-#: reduces to its constructor arguments only)
+#: the instance attribute set while digests are taken (a nested pickle of the instance, from
+#: one of its own attributes, then leaves its changed attributes out: no digest recursion)
 DIGESTING = "_declared_digesting"
 
 
@@ -77,7 +78,7 @@ def note_assignment(instance: Any, name: str) -> None:
         raise AttributeError(f"component '{instance.node_name}': '{name}' is set by the constructor only "
                              f"(what is derived from it, its status and main service names, would "
                              f"disagree): construct the component with the name it is to have")
-    if instance.__dict__.get(_ELSEWHERE):
+    if _ELSEWHERE in instance.__dict__:
         raise RuntimeError(f"component '{instance.node_name}' runs in a process of its own: '{name}' set "
                            "on this object would not reach it; set it before 'async with launcher', "
                            "change its configuration with set_param / reconfigure, or call its actions "
@@ -87,11 +88,22 @@ def note_assignment(instance: Any, name: str) -> None:
 
 
 def mark_elsewhere(instance: Any, elsewhere: bool) -> None:
-    """Whether ``instance`` runs in a process of its own now (then it refuses public assignments)."""
+    """Whether ``instance`` runs in a process of its own now (then it refuses public assignments,
+    and ``moved`` names what is changed in place on it meanwhile)."""
     if elsewhere:
-        instance.__dict__[_ELSEWHERE] = True
+        instance.__dict__[_ELSEWHERE] = digests(instance)
     else:
         instance.__dict__.pop(_ELSEWHERE, None)
+
+
+def moved(instance: Any, skip: frozenset[str] = frozenset()) -> list[str]:
+    """The public attributes changed (in place: assignments are refused) since ``instance``
+    was marked as running in a process of its own ([] when it is not)."""
+    started: dict[str, bytes | None] | None = instance.__dict__.get(_ELSEWHERE)
+    if started is None:
+        return []
+    now = digests(instance, skip)
+    return sorted(name for name, digest in now.items() if started.get(name, b"") != digest)
 
 
 def public(instance: Any, skip: frozenset[str]) -> dict[str, Any]:

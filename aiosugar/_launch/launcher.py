@@ -19,7 +19,7 @@ from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method
+from aiosugar._component import declared, execute_method
 from aiosugar._component.component import BaseComponent
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
 from aiosugar._core.checks import is_positive_finite
@@ -98,6 +98,8 @@ class Launcher:
         self._liveness_timeout: float | None = None
         self._remote_runs: dict[str, RemoteRuns] = {}
         self._specs: dict[str, spec.ProcessSpec] = {}
+        #: per component process, its spec as first sent (a respawn's is that, with a config state)
+        self._encoded: dict[str, bytes] = {}
         self._execute_clients: dict[str, Any] = {}
         #: callable event id → its events on the component side of bridges
         self._bridged: dict[str, list[Event]] = {}
@@ -225,6 +227,7 @@ class Launcher:
                            self._log_levels.get(component.node_name), executor=self.executor)
                        for component in in_child}
         specs = {name: spec.encode(process_spec) for name, process_spec in self._specs.items()}
+        self._encoded = specs
         for component in in_child:  # from now on its declaration: what is set on it is refused
             component._runs_elsewhere(True)
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
@@ -265,8 +268,9 @@ class Launcher:
         return self
 
     def _respec(self, name: str, config: str) -> bytes:
-        """``name``'s spec carrying configuration state ``config`` (for its respawn)."""
-        return spec.encode(dataclasses.replace(self._specs[name], config=config))
+        """``name``'s spec carrying configuration state ``config`` (for its respawn): the
+        component as it was first sent, with the configuration its process last reported."""
+        return spec.with_config(self._encoded[name], config)
 
     async def _each(self, work: list[tuple[str, Awaitable[Any]]], late: str) -> None:
         """Run each component's bringup ``work`` concurrently, within ``activation_timeout`` s.
@@ -355,6 +359,12 @@ class Launcher:
     def _process_changed(self, name: str, what: str) -> None:
         """A component process died (``down``), is back after a respawn, or is ``gone``: the
         Monitor's bridges to it hold, resend or drop their triggers (see ``aiosugar._component.relay``)."""
+        if what == "down":
+            component = next(c for c in self._components if c.node_name == name)
+            if changed := declared.moved(component):
+                log.warning("component '%s': %s changed in place on the launcher's object while it runs in "
+                            "a process of its own: not sent (its respawn runs as it was first sent, with "
+                            "the configuration it last reported)", name, ", ".join(changed))
         monitor = self._monitor
         if monitor is not None:
             getattr(monitor, f"component_{what}")(name)

@@ -1,9 +1,10 @@
 """What a component process receives from the launcher, and how it travels (not through argv).
 
 A spec is two frames on the child's stdin, each an 8-byte big-endian length and a payload: a JSON
-header (the launcher's ``sys.path`` and how to import its ``__main__``) and a pickle of the
-``ProcessSpec``. The pickle carries the component as its class (by import path) and its
-constructor arguments (see ``BaseComponent.__reduce__``); the component's bound methods in the
+header (the launcher's ``sys.path``, how to import its ``__main__`` and, for a respawn, the
+configuration state its predecessor last reported) and a pickle of the ``ProcessSpec``. The
+pickle carries the component as its class (by import path), its constructor arguments and what
+was set on it since (see ``BaseComponent.__reduce__``); the component's bound methods in the
 routed actions resolve to the instance constructed in the child. A class defined in the recipe
 file works: the child imports that file as ``__mp_main__`` (guarded by ``if __name__ ==
 "__main__"``, as with ``multiprocessing``) and makes it its ``__main__`` before unpickling.
@@ -83,6 +84,18 @@ def encode(spec: ProcessSpec) -> bytes:
     return _frame(json.dumps(header).encode()) + _frame(payload)
 
 
+def with_config(encoded: bytes, config: str) -> bytes:
+    """The spec ``encoded`` (from ``encode``) carrying configuration state ``config`` instead of
+    its own: the same component frame, byte for byte (a respawn runs the component as it was
+    first sent), and the state in the header."""
+    length = int.from_bytes(encoded[:_LENGTH_BYTES], "big")
+    header = json.loads(encoded[_LENGTH_BYTES:_LENGTH_BYTES + length])
+    header["config"] = config
+    if not header["main"] and b"__mp_main__" in base64.b64decode(config):
+        header["main"] = _main_reference()  # the state names the recipe's classes
+    return _frame(json.dumps(header).encode()) + encoded[_LENGTH_BYTES + length:]
+
+
 def check_serialisable(spec: ProcessSpec) -> None:
     """Refuse, with the culprit named, a spec whose component or actions cannot be pickled."""
     name = getattr(spec.component, "node_name", spec.component)
@@ -132,6 +145,8 @@ def read(fd: int) -> ProcessSpec:
     spec = pickle.loads(_read_frame(fd))
     if not isinstance(spec, ProcessSpec):
         raise ValueError(f"expected a ProcessSpec on stdin, got {type(spec).__name__}")
+    if header.get("config") is not None:  # a respawn's (``with_config``)
+        spec.config = header["config"]
     return spec
 
 
