@@ -206,12 +206,13 @@ def write(path: Path, gain: float, extra: str = "") -> None:
     path.write_text(f"configured:\n  gain: {gain}\n{extra}")
 
 
-def warnings_of(key: str, caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture[str]) -> int:
-    """How often the unknown-key warning of ``key`` was printed, here and by a component process."""
-    here = sum(f"unknown key '{key}'" in record.getMessage() for record in caplog.records)
-    there = sum(f"unknown key '{key}'" in line for line in capfd.readouterr().err.splitlines()
-                if line.startswith("[configured]"))
-    return here + there
+def warnings_of(keys: tuple[str, ...], caplog: pytest.LogCaptureFixture,
+                capfd: pytest.CaptureFixture[str]) -> dict[str, int]:
+    """How often the unknown-key warning of each key was printed, here and by a component process."""
+    there = [line for line in capfd.readouterr().err.splitlines() if line.startswith("[configured]")]
+    here = [record.getMessage() for record in caplog.records if record.name == "aiosugar.config"]
+    return {key: sum(f"unknown key '{key}'" in message for message in here)
+            + sum(f"unknown key '{key}'" in line for line in there) for key in keys}
 
 
 async def test_the_launchers_config_file_configures_components_in_every_placement(
@@ -235,16 +236,16 @@ async def test_the_launchers_config_file_configures_components_in_every_placemen
         assert await launcher.execute(Action(configured.seen)) == {"file": str(common), "gain": 4.0}
 
         own = tmp_path / "own.yaml"
-        write(own, 5.0)
+        write(own, 5.0, "  shade: dark\n")  # first read where the component runs
         assert await launcher.execute(Action(configured.reconfigure, args=(str(own),))) is True
         assert await launcher.execute(Action(configured.seen)) == {"file": str(own), "gain": 5.0}
-        write(own, 6.0)
+        write(own, 6.0, "  shade: dark\n")
         if placement_or_respawn == RESPAWNED:
             await respawn(launcher, "configured")
         else:
             await launcher.execute(Action(configured.reload))
         assert await launcher.execute(Action(configured.seen)) == {"file": str(own), "gain": 6.0}
-    assert warnings_of("colour", caplog, capfd) == 1
+    assert warnings_of(("colour", "shade"), caplog, capfd) == {"colour": 1, "shade": 1}
 
 
 # -- 4. what a recipe sets after construction ------------------------------------------------

@@ -49,11 +49,13 @@ class ProcessSpec:
 
 
 def config_state(component: Any) -> str:
-    """``component``'s configuration and config file, as the text a respawned process restores
-    (a pickle, base64: it travels in a JSON control line and back in the next spec). A config
-    that cannot be pickled raises ``ValueError``."""
+    """``component``'s configuration, config file and the unknown keys of config files it warned
+    about, as the text a respawned process restores (a pickle, base64: it travels in a JSON
+    control line and back in the next spec). A config that cannot be pickled raises ``ValueError``."""
+    warned = getattr(component, "_config_warnings", set())
     try:
-        payload = pickle.dumps((component.config, component.config_file), protocol=pickle.HIGHEST_PROTOCOL)
+        payload = pickle.dumps((component.config, component.config_file, warned),
+                               protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, TypeError, AttributeError) as exc:
         raise ValueError(f"the config of component '{component.node_name}' cannot be sent: {exc}") from exc
     return base64.b64encode(payload).decode("ascii")
@@ -63,10 +65,12 @@ def restore_config(component: Any, state: str) -> None:
     """Give ``component`` the configuration ``state`` (from ``config_state``) holds; ``ValueError``
     when it is not such a state."""
     try:
-        config, config_file = pickle.loads(base64.b64decode(state, validate=True))
+        config, config_file, warned = pickle.loads(base64.b64decode(state, validate=True))
     except (binascii.Error, pickle.UnpicklingError, EOFError, ValueError, TypeError) as exc:
         raise ValueError(f"not a component configuration state: {exc}") from exc
     component.config, component.config_file = config, config_file
+    if hasattr(component, "_config_warnings"):  # each unknown key is warned about once
+        component._config_warnings |= warned
 
 
 def encode(spec: ProcessSpec) -> bytes:
