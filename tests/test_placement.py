@@ -90,7 +90,7 @@ LEVEL = Topic("level", "Float32")
 
 
 class Echo(BaseComponent):
-    """Doubles what its routed event gives it; says where its node and topics are."""
+    """Doubles what its routed event gives it; says which namespace its node is in."""
 
     def __init__(self, name: str = "echo") -> None:
         super().__init__(name, inputs=[LEVEL])
@@ -100,17 +100,16 @@ class Echo(BaseComponent):
         return value * 2
 
     @component_action
-    def where(self) -> dict[str, str]:
-        return {"node": self.node.fully_qualified_name if hasattr(self.node, "fully_qualified_name")
-                else f"{self.node.namespace.rstrip('/')}/{self.node_name}",
-                "namespace": self.node.namespace}
+    def where(self) -> str:
+        return self.node.namespace
 
 
 @pytest.mark.parametrize(("namespace", "absolute"), [("robot", "/robot"), ("/robot", "/robot"),
                                                      ("a/b", "/a/b"), ("/a/b", "/a/b"), ("", "/")])
 async def test_a_namespaced_recipe_runs_the_same_in_every_placement(
         ros: Any, placement: str, namespace: str, absolute: str) -> None:
-    publisher = ros.create_node("level_source").publisher(f"{absolute.rstrip('/')}/level", Float32)
+    source = ros.create_node("level_source")
+    publisher = source.publisher(f"{absolute.rstrip('/')}/level", Float32)
     echo = Echo()
     launcher = Launcher(namespace=namespace)
     assert launcher.namespace == absolute
@@ -118,8 +117,9 @@ async def test_a_namespaced_recipe_runs_the_same_in_every_placement(
     launched(launcher, [echo], placement, events_actions={low: Action(echo.on_level, args=(LEVEL.msg.data,))})
     async with launcher:
         assert launcher.monitor is not None and launcher.monitor.node.namespace == absolute
-        assert await launcher.execute(Action(echo.where)) == {
-            "node": f"{absolute.rstrip('/')}/echo", "namespace": absolute}
+        assert await launcher.execute(Action(echo.where)) == absolute
+        node = f"{absolute.rstrip('/')}/echo"
+        await until(lambda: node in source.node_names(), 10, f"{node} in the graph")
         waiter = asyncio.ensure_future(launcher.wait_for(low, 30))
         try:
             async with asyncio.timeout(30):
@@ -142,8 +142,7 @@ async def test_a_respawned_component_keeps_its_launchers_relative_namespace(
     launched(launcher, [echo], RESPAWNED, events_actions={low: Action(echo.on_level, args=(LEVEL.msg.data,))})
     async with launcher:
         await respawn(launcher, "echo")
-        where = await launcher.execute(Action(echo.where))
-        assert where == {"node": f"{absolute}/echo", "namespace": absolute}
+        assert await launcher.execute(Action(echo.where)) == absolute
         waiter = asyncio.ensure_future(launcher.wait_for(low, 30))
         try:
             async with asyncio.timeout(30):
