@@ -15,7 +15,6 @@ one place; supervision, respawn, liveness and remote runs live in ``aiosugar._pr
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import functools
 import logging
 import os
@@ -24,7 +23,7 @@ from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
 
-from aiosugar._component import execute_method, results
+from aiosugar._component import declared, execute_method, results
 from aiosugar._component.component import BaseComponent
 from aiosugar._component.decorators import check_exposed
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
@@ -49,6 +48,7 @@ from aiosugar._procs.respawn import RespawnPolicy
 from aiosugar._procs.supervision import PROCESS_GIVEUP, ComponentProcesses
 from aiosugar.ros import Bridge, ServerLostError
 from aiosugar.ros.executors import DEFAULT_EXECUTOR, ExecutorKind, check_executor_kind
+from aiosugar.ros.names import normalize_namespace
 
 log = logging.getLogger("aiosugar.launcher")
 
@@ -73,7 +73,11 @@ class Launcher(AsyncResource):
     ``on_process_fail`` a process that dies during the bringup is respawned like any other
     first, and the bringup waits for it). ``bringup()`` does the same, blocking until
     SIGINT/SIGTERM (uvloop when installed). ``config_file`` configures every component that has
-    none of its own (its section, over the common ``/**`` one). ``executor`` is the bridge executor
+    none of its own (its section, over the common ``/**`` one), wherever it runs: it becomes the
+    component's ``config_file``, read again on every configure. ``namespace`` is made absolute
+    (a relative one is taken from the root, as ROS takes it); an invalid one raises rclpy's
+    ``InvalidNamespaceException``. The declaration is read by ``async with``: declaring more
+    while the launcher runs raises ``RuntimeError``. ``executor`` is the bridge executor
     kind of the launcher and of every component process (``"waitset"``, ``"events"`` or
     ``"single"``, see ``Bridge``); any other value raises ``ValueError`` here."""
 
@@ -82,6 +86,7 @@ class Launcher(AsyncResource):
 
     def __init__(self, namespace: str = "", config_file: str | None = None,
                  activation_timeout: float | None = None, executor: ExecutorKind = DEFAULT_EXECUTOR) -> None:
+        self._running = False
         self.namespace = namespace
         #: the executor kind of the launcher's bridge and of every component process's bridge
         self.executor: ExecutorKind = check_executor_kind(executor)
@@ -102,18 +107,44 @@ class Launcher(AsyncResource):
         self._liveness_timeout: float | None = None
         self._remote_runs: dict[str, RemoteRuns] = {}
         self._specs: dict[str, spec.ProcessSpec] = {}
+        #: per component process, its spec as first sent (a respawn's is that, with a config state)
+        self._encoded: dict[str, bytes] = {}
         self._execute_clients: dict[str, Any] = {}
         #: callable event id → its events on the component side of bridges
         self._bridged: dict[str, list[Event]] = {}
         #: set by the ``shutdown`` action; ``bringup()`` returns when it is
         self.shutdown_requested = asyncio.Event()
 
+    @property
+    def namespace(self) -> str:
+        """The namespace of every node of the system (absolute: ``robot`` and ``a/b`` are taken
+        from the root, as ROS takes them, so ``/robot`` and ``/a/b``; ``""`` is ``/``); an invalid
+        one raises rclpy's ``InvalidNamespaceException`` when it is set."""
+        return self._namespace
+
+    @namespace.setter
+    def namespace(self, namespace: str) -> None:
+        self._namespace = normalize_namespace(namespace)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if not name.startswith("_"):
+            self._refuse_while_running(f"set its {name}")
+        super().__setattr__(name, value)
+
+    def _refuse_while_running(self, what: str) -> None:
+        """The declaration is read once, by ``async with``: a change while it runs is refused."""
+        if self.__dict__.get("_running"):
+            raise RuntimeError(f"the launcher is running: {what} before 'async with launcher' (or "
+                               "bringup()), or in a launcher of its own")
+
     def add_pkg(self, components: Sequence[BaseComponent], events_actions: dict[Event, Any] | None = None,
                 multiprocessing: bool = False, activate_all_components_on_start: bool = True,
                 components_to_activate_on_start: Sequence[BaseComponent] | None = None,
                 ros_log_level: str | None = None) -> None:
-        """Add components (and events with their actions); refused at once if it cannot work.
+        """Add components (and events with their actions); refused at once if it cannot work,
+        and while the launcher runs (``RuntimeError``: it starts what it was given by then).
         With ``multiprocessing=True`` each of these components runs in a process of its own."""
+        self._refuse_while_running("add components")
         if ros_log_level is not None and ros_log_level.lower() not in LOG_LEVELS:
             raise ValueError(f"ros_log_level must be one of {', '.join(LOG_LEVELS)}, not {ros_log_level!r}")
         known = {component.node_name for component in self._components}
@@ -122,6 +153,9 @@ class Launcher(AsyncResource):
                 raise TypeError(f"add_pkg: expected components, not {component!r}")
             if component.node_name in known:
                 raise ValueError(f"add_pkg: two components are named '{component.node_name}'")
+            if component.node_name == MONITOR_NODE:
+                raise ValueError(f"add_pkg: a component cannot be named '{MONITOR_NODE}': the Monitor's "
+                                 "node is")
             known.add(component.node_name)
         for event, actions in (events_actions or {}).items():  # refused before anything is added
             _check_exposed(event, actions)
@@ -139,7 +173,7 @@ class Launcher(AsyncResource):
                 self._in_child.add(component.node_name)
             if self.config_file is not None and component.config_file is None:
                 component.config_file = self.config_file
-                component.config = component.config.updated_from_file(self.config_file, component.node_name)
+                component.config = component._config_from_file(self.config_file)
         self._components.extend(components)
         self._to_activate += [component for component in to_activate if component not in self._to_activate]
         for event, actions in (events_actions or {}).items():
@@ -148,7 +182,9 @@ class Launcher(AsyncResource):
     def on(self, event: Event, action_or_list: Action | Iterable[Action]) -> None:
         """Run the action(s) when ``event`` fires (merged with earlier ones for the same event). A
         component's method that is not decorated with ``@component_action`` is refused here
-        (``TypeError``), wherever the component is to run."""
+        (``TypeError``), wherever the component is to run; ``RuntimeError`` while the launcher
+        runs (its routing is made by ``async with``)."""
+        self._refuse_while_running("add events")
         actions = _check_exposed(event, action_or_list)
         self._events_actions.setdefault(event, []).extend(actions)
 
@@ -170,7 +206,9 @@ class Launcher(AsyncResource):
         budget comes back after ``stable_period`` s of running); configured and activated again
         if they were active, with their routed events. A process whose heartbeat stops for
         ``liveness_timeout`` s (hung, stopped) is killed and respawned the same way. A process
-        given up on is reported on ``Launcher.PROCESS_GIVEUP`` (write an event on it)."""
+        given up on is reported on ``Launcher.PROCESS_GIVEUP`` (write an event on it).
+        ``RuntimeError`` while the launcher runs."""
+        self._refuse_while_running("set its respawn policy")
         if liveness_timeout is not None and not is_positive_finite(liveness_timeout):
             raise ValueError(f"liveness_timeout must be a positive number of seconds or None, "
                              f"not {liveness_timeout!r}")
@@ -188,7 +226,19 @@ class Launcher(AsyncResource):
             raise RuntimeError("a component process is importing the recipe to find its classes, and the "
                                "recipe starts a launcher at import: put that under "
                                "'if __name__ == \"__main__\":'")
+        if self._running:
+            raise RuntimeError("the launcher is running already")
         plan = self.routing()  # every routing error before anything starts
+        self._running = True
+        try:
+            return await self._start(plan)
+        except BaseException:
+            for component in self._components:
+                component._runs_elsewhere(False)
+            self._running = False
+            raise
+
+    async def _start(self, plan: RoutingPlan) -> Launcher:
         routed = self._component_routes(plan)
         in_child = [component for component in self._components if component.node_name in self._in_child]
         logging_level, log_format = current_settings()
@@ -198,6 +248,9 @@ class Launcher(AsyncResource):
                            logging_level=logging_level, log_format=log_format)
                        for component in in_child}
         specs = {name: spec.encode(process_spec) for name, process_spec in self._specs.items()}
+        self._encoded = specs
+        for component in in_child:  # from now on its declaration: what is set on it is refused
+            component._runs_elsewhere(True)
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
@@ -239,8 +292,9 @@ class Launcher(AsyncResource):
         log.info("up: %s", ", ".join(states) or "no components")
 
     def _respec(self, name: str, config: str) -> bytes:
-        """``name``'s spec carrying configuration state ``config`` (for its respawn)."""
-        return spec.encode(dataclasses.replace(self._specs[name], config=config))
+        """``name``'s spec carrying configuration state ``config`` (for its respawn): the
+        component as it was first sent, with the configuration its process last reported."""
+        return spec.with_config(self._encoded[name], config)
 
     async def _each(self, work: list[tuple[str, Awaitable[Any]]], late: str) -> None:
         """Run each component's bringup ``work`` concurrently, within ``activation_timeout`` s.
@@ -329,6 +383,12 @@ class Launcher(AsyncResource):
     def _process_changed(self, name: str, what: str) -> None:
         """A component process died (``down``), is back after a respawn, or is ``gone``: the
         Monitor's bridges to it hold, resend or drop their triggers (see ``aiosugar._component.relay``)."""
+        if what == "down":
+            component = next(c for c in self._components if c.node_name == name)
+            if changed := declared.moved(component):
+                log.warning("component '%s': %s changed in place on the launcher's object while it runs in "
+                            "a process of its own: not sent (its respawn runs as it was first sent, with "
+                            "the configuration it last reported)", name, ", ".join(changed))
         monitor = self._monitor
         if monitor is not None:
             getattr(monitor, f"component_{what}")(name)
@@ -416,6 +476,14 @@ class Launcher(AsyncResource):
         processes, and close the bridge whatever failed before. Closing twice does nothing more."""
         if self._bridge is not None:
             log.info("shutting down %d component(s)", len(self._components))
+        try:
+            await self._shut_down()
+        finally:
+            for component in self._components:
+                component._runs_elsewhere(False)
+            self._running = False
+
+    async def _shut_down(self) -> None:
         try:
             if self._monitor is not None:
                 monitor, self._monitor = self._monitor, None

@@ -1,9 +1,10 @@
 """What a component process receives from the launcher, and how it travels (not through argv).
 
 A spec is two frames on the child's stdin, each an 8-byte big-endian length and a payload: a JSON
-header (the launcher's ``sys.path`` and how to import its ``__main__``) and a pickle of the
-``ProcessSpec``. The pickle carries the component as its class (by import path) and its
-constructor arguments (see ``BaseComponent.__reduce__``); the component's bound methods in the
+header (the launcher's ``sys.path``, how to import its ``__main__`` and, for a respawn, the
+configuration state its predecessor last reported) and a pickle of the ``ProcessSpec``. The
+pickle carries the component as its class (by import path), its constructor arguments and what
+was set on it since (see ``BaseComponent.__reduce__``); the component's bound methods in the
 routed actions resolve to the instance constructed in the child. A class defined in the recipe
 file works: the child imports that file as ``__mp_main__`` (guarded by ``if __name__ ==
 "__main__"``, as with ``multiprocessing``) and makes it its ``__main__`` before unpickling.
@@ -51,11 +52,13 @@ class ProcessSpec:
 
 
 def config_state(component: Any) -> str:
-    """``component``'s configuration and config file, as the text a respawned process restores
-    (a pickle, base64: it travels in a JSON control line and back in the next spec). A config
-    that cannot be pickled raises ``ValueError``."""
+    """``component``'s configuration, config file and the unknown keys of config files it warned
+    about, as the text a respawned process restores (a pickle, base64: it travels in a JSON
+    control line and back in the next spec). A config that cannot be pickled raises ``ValueError``."""
+    warned = getattr(component, "_config_warnings", set())
     try:
-        payload = pickle.dumps((component.config, component.config_file), protocol=pickle.HIGHEST_PROTOCOL)
+        payload = pickle.dumps((component.config, component.config_file, warned),
+                               protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, TypeError, AttributeError) as exc:
         raise ValueError(f"the config of component '{component.node_name}' cannot be sent: {exc}") from exc
     return base64.b64encode(payload).decode("ascii")
@@ -65,10 +68,12 @@ def restore_config(component: Any, state: str) -> None:
     """Give ``component`` the configuration ``state`` (from ``config_state``) holds; ``ValueError``
     when it is not such a state."""
     try:
-        config, config_file = pickle.loads(base64.b64decode(state, validate=True))
+        config, config_file, warned = pickle.loads(base64.b64decode(state, validate=True))
     except (binascii.Error, pickle.UnpicklingError, EOFError, ValueError, TypeError) as exc:
         raise ValueError(f"not a component configuration state: {exc}") from exc
     component.config, component.config_file = config, config_file
+    if hasattr(component, "_config_warnings"):  # each unknown key is warned about once
+        component._config_warnings |= warned
 
 
 def encode(spec: ProcessSpec) -> bytes:
@@ -84,6 +89,18 @@ def encode(spec: ProcessSpec) -> bytes:
                                             base64.b64decode(spec.config))
     header = {"sys_path": list(sys.path), "main": _main_reference() if needs_main else {}}
     return _frame(json.dumps(header).encode()) + _frame(payload)
+
+
+def with_config(encoded: bytes, config: str) -> bytes:
+    """The spec ``encoded`` (from ``encode``) carrying configuration state ``config`` instead of
+    its own: the same component frame, byte for byte (a respawn runs the component as it was
+    first sent), and the state in the header."""
+    length = int.from_bytes(encoded[:_LENGTH_BYTES], "big")
+    header = json.loads(encoded[_LENGTH_BYTES:_LENGTH_BYTES + length])
+    header["config"] = config
+    if not header["main"] and b"__mp_main__" in base64.b64decode(config):
+        header["main"] = _main_reference()  # the state names the recipe's classes
+    return _frame(json.dumps(header).encode()) + encoded[_LENGTH_BYTES + length:]
 
 
 def check_serialisable(spec: ProcessSpec) -> None:
@@ -135,6 +152,8 @@ def read(fd: int) -> ProcessSpec:
     spec = pickle.loads(_read_frame(fd))
     if not isinstance(spec, ProcessSpec):
         raise ValueError(f"expected a ProcessSpec on stdin, got {type(spec).__name__}")
+    if header.get("config") is not None:  # a respawn's (``with_config``)
+        spec.config = header["config"]
     return spec
 
 
