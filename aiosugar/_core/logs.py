@@ -17,9 +17,12 @@ itself (a handler on the root or the ``aiosugar`` logger): a recipe's own setup 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import queue
 import sys
+import threading
 from typing import TextIO
 
 #: the environment variable read for the level when none is given
@@ -32,6 +35,69 @@ LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING,
 
 _ROOT = "aiosugar"
 _MARK = "_aiosugar_handler"
+#: records a blocked log stream may hold back before more are dropped (and counted)
+_BACKLOG = 10_000
+#: seconds ``flush`` and ``close`` wait for the writer thread
+_FLUSH_S = 1.0
+
+
+class OffLoopHandler(logging.Handler):
+    """Writes records to ``stream`` from a thread of its own, so logging never blocks the
+    caller (the loop): a record is formatted on the caller's thread and queued. A stream that
+    blocks (a pipe nobody reads) fills a queue of ``backlog`` records; records beyond it are
+    dropped, counted, and the next line written says how many. A stream that fails (a closed
+    pipe, a full disk) loses the records written to it, silently: there is nowhere to report it.
+    ``flush`` and ``close`` wait at most a second for what is queued to be written."""
+
+    def __init__(self, stream: TextIO, backlog: int = _BACKLOG) -> None:
+        super().__init__()
+        self._stream = stream
+        self._queue: queue.Queue[str | None] = queue.Queue(maxsize=backlog)
+        self._dropped = 0
+        self._idle = threading.Condition()
+        self._pending = 0
+        self._thread = threading.Thread(target=self._write, name="aiosugar log writer", daemon=True)
+        self._thread.start()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            line = self.format(record)
+        except Exception:
+            self.handleError(record)
+            return
+        with self._idle:
+            try:
+                self._queue.put_nowait(line)
+            except queue.Full:
+                self._dropped += 1
+                return
+            self._pending += 1
+
+    def _write(self) -> None:
+        while (line := self._queue.get()) is not None:
+            with self._idle:
+                dropped, self._dropped = self._dropped, 0
+            try:
+                if dropped:
+                    self._stream.write(f"[aiosugar] {dropped} log record(s) dropped: "
+                                       "the log stream was blocked\n")
+                self._stream.write(line + "\n")
+                self._stream.flush()
+            except (OSError, ValueError):
+                pass  # the stream is closed or failing: there is nowhere to report it
+            with self._idle:
+                self._pending -= 1
+                self._idle.notify_all()
+
+    def flush(self) -> None:
+        with self._idle:
+            self._idle.wait_for(lambda: self._pending == 0, timeout=_FLUSH_S)
+
+    def close(self) -> None:
+        self.flush()
+        with contextlib.suppress(queue.Full):  # a blocked stream: the daemon writer ends with the process
+            self._queue.put_nowait(None)
+        super().close()
 
 
 def level_of(level: str | int | None) -> int:
@@ -51,15 +117,17 @@ def level_of(level: str | int | None) -> int:
 
 def configure_logging(level: str | int | None = None, *, fmt: str | None = None,
                       handler: logging.Handler | None = None, stream: TextIO | None = None) -> None:
-    """Give aiosugar's loggers one level and one handler (by default a stream handler on
-    ``stream`` or stderr, formatted with ``fmt`` or ``DEFAULT_FORMAT``). Component processes the
+    """Give aiosugar's loggers one level and one handler (by default an ``OffLoopHandler`` on
+    ``stream`` or stderr, formatted with ``fmt`` or ``DEFAULT_FORMAT``: logging never blocks
+    the loop, even on a stream that does). Component processes the
     launcher starts afterwards use the same level and format. ``ValueError`` for an unknown level."""
     resolved = level_of(level)
     logger = logging.getLogger(_ROOT)
     for old in [h for h in logger.handlers if getattr(h, _MARK, False)]:
         logger.removeHandler(old)
+        old.close()
     if handler is None:
-        handler = logging.StreamHandler(stream if stream is not None else sys.stderr)
+        handler = OffLoopHandler(stream if stream is not None else sys.stderr)
     if handler.formatter is None or fmt is not None:
         handler.setFormatter(logging.Formatter(fmt or DEFAULT_FORMAT))
     setattr(handler, _MARK, True)

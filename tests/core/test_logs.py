@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import logging
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -34,9 +35,39 @@ def test_one_handler_one_level_no_duplicate_lines() -> None:
     configure_logging("warn", stream=second, fmt="%(name)s|%(message)s")
     logging.getLogger("aiosugar.launcher").info("hidden")
     logging.getLogger("aiosugar.launcher").warning("shown")
+    for handler in logging.getLogger("aiosugar").handlers:
+        handler.flush()
     assert first.getvalue() == ""
     assert second.getvalue() == "aiosugar.launcher|shown\n"
     assert logs.current_settings() == (logging.WARNING, "%(name)s|%(message)s")
+
+
+def test_a_blocked_stream_never_blocks_the_logger_and_drops_are_counted() -> None:
+    import threading
+
+    class Blocked(io.StringIO):
+        def __init__(self) -> None:
+            super().__init__()
+            self.release = threading.Event()
+
+        def write(self, text: str) -> int:
+            self.release.wait(10)
+            return super().write(text)
+
+    stream = Blocked()
+    handler = logs.OffLoopHandler(stream, backlog=5)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    record = logging.LogRecord("aiosugar.x", logging.INFO, __file__, 1, "line", None, None)
+    for _ in range(50):  # returns at once: the writer thread is the one that waits
+        handler.emit(record)
+    stream.release.set()
+    handler.emit(record)  # written after the queue drains: says how many were dropped
+    handler.flush()
+    handler.close()
+    text = stream.getvalue()
+    counted = re.findall(r"\[aiosugar\] (\d+) log record\(s\) dropped: the log stream", text)
+    dropped = sum(int(n) for n in counted)
+    assert dropped >= 40 and dropped + text.count("line\n") == 51, text  # nothing lost uncounted
 
 
 def test_the_level_comes_from_the_argument_the_environment_or_info(monkeypatch: pytest.MonkeyPatch) -> None:
