@@ -160,7 +160,8 @@ class ForkServer:
         self._disconnect()
         if self._proc is not None:
             try:
-                await asyncio.wait_for(self._proc.wait(), 5.0)
+                async with asyncio.timeout(5.0):
+                    await self._proc.wait()
             except TimeoutError:
                 log.warning("fork server (pid %d) did not exit: killing it", self._proc.pid)
                 with contextlib.suppress(ProcessLookupError):
@@ -198,7 +199,8 @@ class ForkServer:
         hello: asyncio.Future[bytes] = loop.create_future()
         loop.add_reader(ours, lambda: hello.done() or hello.set_result(ours.recv(MAX_MESSAGE)))
         try:
-            reply = json.loads(await asyncio.wait_for(hello, START_TIMEOUT_S) or b"{}")
+            async with asyncio.timeout(START_TIMEOUT_S):
+                reply = json.loads(await hello or b"{}")
         except BaseException:
             loop.remove_reader(ours)
             ours.close()

@@ -75,7 +75,8 @@ class ExecutorThread:
         else:
             self._spin_until.set_result(None)
         try:
-            await asyncio.wait_for(asyncio.shield(self._stopped), timeout)
+            async with asyncio.timeout(timeout):
+                await asyncio.shield(self._stopped)
         except TimeoutError:
             raise TimeoutError(f"ROS executor thread did not stop within {timeout} s") from None
         self._thread.join()  # it has signalled its exit: this returns at once

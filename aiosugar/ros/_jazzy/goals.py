@@ -101,7 +101,8 @@ class GoalHandle(GoalHandleABC):
     async def cancel(self, *, timeout: float | None = 5.0) -> bool:
         try:
             assert self._rcl is not None
-            response = await asyncio.wait_for(adopt(self._rcl.cancel_goal_async(), self._inbox), timeout)
+            async with asyncio.timeout(timeout):
+                response = await adopt(self._rcl.cancel_goal_async(), self._inbox)
         except TimeoutError:
             raise CallTimeoutError(
                 f"cancel of goal on '{self.action}' not answered within {timeout} s") from None
@@ -120,7 +121,8 @@ async def send_goal(client: ActionClient, goal: Any, inbox: Inbox, timeout: floa
     acceptance = adopt(rcl_future, inbox)
     remaining = None if timeout is None else max(0.0, timeout - (loop.time() - start))
     try:
-        rcl_handle = await asyncio.wait_for(asyncio.shield(acceptance), remaining)
+        async with asyncio.timeout(remaining):
+            rcl_handle = await asyncio.shield(acceptance)
     except (TimeoutError, asyncio.CancelledError) as exc:
         # The goal may still be accepted later: cancel it then, so nothing runs unobserved.
         acceptance.add_done_callback(_cancel_if_accepted)

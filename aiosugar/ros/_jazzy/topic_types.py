@@ -107,7 +107,8 @@ class TypeWatch:
         interval = FIRST_S
         while True:
             try:
-                await asyncio.wait_for(self._soon.wait(), interval)
+                async with asyncio.timeout(interval):
+                    await self._soon.wait()
                 self._soon.clear()
                 interval = FIRST_S  # a new subscription: look soon, and again as discovery goes on
                 await asyncio.sleep(FIRST_S)
