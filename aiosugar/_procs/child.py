@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import faulthandler
 import logging
 import os
 import select
@@ -44,6 +45,9 @@ from aiosugar._procs.fork_server import close_inherited
 from aiosugar._procs.output import Handler, OutputRelay, fd_sink
 
 log = logging.getLogger("aiosugar.process")
+#: seconds a shutting-down process has to end before it is ended (``_exit(1)``, its Python stacks
+#: dumped to stderr): the launcher's own grace before it kills a child
+SHUTDOWN_DEADLINE_S = 10.0
 #: seconds the process waits, at its end, for idle worker threads to leave
 _IDLE_THREADS_S = 0.2
 
@@ -123,6 +127,7 @@ def _run(control_fd: int, relay: OutputRelay, session: Session) -> int:
         runner = asyncio.Runner()
     with runner:
         code = runner.run(_serve(process_spec, control_fd, session))
+    faulthandler.cancel_dump_traceback_later()
     hung = [thread.name for thread in _still_running(_IDLE_THREADS_S)]
     if hung:  # sync actions still running: ROS is closed already, do not wait for them
         log.warning("exiting with %d thread(s) still running: %s", len(hung), ", ".join(hung))
@@ -169,6 +174,10 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
             running: set[asyncio.Task[None]] = set()
             reading = asyncio.ensure_future(_read_commands(commands, component, control, running, session))
             await _first(reading, stopped)
+            # From here on the process ends, whatever hangs: Fast DDS 2.14 can deadlock destroying a
+            # participant while it removes a peer that vanished (a SIGKILLed launcher), spinning
+            # with the GIL held, so the deadline is faulthandler's C thread (it needs no GIL).
+            faulthandler.dump_traceback_later(SHUTDOWN_DEADLINE_S, exit=True)
             for task in (reading, *running):  # shutting down: commands in flight end here
                 task.cancel()
             await asyncio.gather(reading, *running, return_exceptions=True)
