@@ -27,9 +27,10 @@ import inspect
 import logging
 import threading
 from contextlib import ExitStack
-from typing import Any
+from typing import Any, Protocol
 
 from rclpy.context import Context
+from rclpy.event_handler import EventHandler
 from rclpy.executors import Executor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
@@ -41,18 +42,31 @@ from ..._log import RateLimitedLog
 log = logging.getLogger("aiosugar.ros")
 _limited = RateLimitedLog(log)
 
+_MESSAGE_ONLY = Subscription.CallbackType.MessageOnly
 #: at most this many messages, responses or requests are taken from one entity per wake-up
 _TAKE_BATCH = 256
 #: a wait with nothing ready ends after this long and waits again (a stop wakes it at once)
 _WAIT_TIMEOUT_NS = 3600 * 10**9
 
 
+class HandOff(Protocol):
+    """Where the callbacks of one wake-up hand their work to the loop (the bridge's ``Inbox``)."""
+
+    def hold(self) -> None:
+        """Until ``release``, work handed off is queued without waking the loop."""
+
+    def release(self) -> None:
+        """Wake the loop once for the work queued since ``hold`` (none if nothing was)."""
+
+
 class WaitSetExecutor(Executor):
     """Serves the entities of its nodes from one rcl wait set; see the module docstring."""
 
-    def __init__(self, *, context: Context) -> None:
+    def __init__(self, *, context: Context, hand_off: HandOff | None = None) -> None:
         self._dirty = True
         self._stopping = threading.Event()
+        #: held while the plain entities of one wake-up are served, released once they all are
+        self.hand_off = hand_off
         super().__init__(context=context)
 
     # Every entity change of rclpy nodes reaches one of these three.
@@ -72,7 +86,7 @@ class WaitSetExecutor(Executor):
     def stop(self) -> None:
         """Make ``serve`` return soon (callable from any thread)."""
         self._stopping.set()
-        super().wake()
+        self.wake()
 
     def serve(self) -> None:
         """Wait and dispatch until ``stop()`` or the context shuts down.
@@ -85,10 +99,11 @@ class WaitSetExecutor(Executor):
                 self._dirty = False  # before collecting: a change while collecting marks it again
                 entities = _Entities(self, held)
                 entities.fill()
-                while not self._dirty and not self._stopping.is_set():
+                # a stop and a context shut down both wake the wait through ``wake()`` (rclpy's
+                # executor registers it as the context's shutdown callback), which marks the set
+                # dirty: they are checked by the outer loop
+                while not self._dirty:
                     entities.wait_and_dispatch()
-                    if not self._context.ok():
-                        return
                     self._run_tasks()
 
     def run_coroutine(self, coro: Any) -> None:
@@ -135,6 +150,7 @@ class _Entities:
 
     def __init__(self, executor: WaitSetExecutor, held: ExitStack) -> None:
         self._executor = executor
+        self._hand_off = executor.hand_off
         guard = executor._guard
         assert guard is not None, "the executor was shut down"
         subs: list[Any] = []
@@ -150,14 +166,13 @@ class _Entities:
             timers.extend(node.timers)
             guards.extend(node.guards)
             waitables.extend(node.waitables)
-        self._subs = _hold(held, subs)
-        self._clients = _hold(held, clients)
-        self._services = _hold(held, services)
-        self._timers = _hold(held, timers)
-        self._guards = _hold(held, [guard, *guards])
-        self._waitables = []
-        count = NumberOfEntities(len(self._subs), len(self._guards), len(self._timers), len(self._clients),
-                                 len(self._services))
+        subs = _hold(held, subs)
+        clients = _hold(held, clients)
+        services = _hold(held, services)
+        timers = _hold(held, timers)
+        guards = _hold(held, [guard, *guards])
+        self._waitables: list[Any] = []
+        count = NumberOfEntities(len(subs), len(guards), len(timers), len(clients), len(services))
         for waitable in waitables:
             try:
                 held.enter_context(waitable)
@@ -166,42 +181,54 @@ class _Entities:
             self._waitables.append(waitable)
             count += waitable.get_num_entities()
         held.enter_context(executor._context.handle)
-        self._wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions, count.num_timers,
-                                        count.num_clients, count.num_services, count.num_events,
-                                        executor._context.handle)
-        held.callback(self._wait_set.destroy_when_not_in_use)
+        ws = self._wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions,
+                                             count.num_timers, count.num_clients, count.num_services,
+                                             count.num_events, executor._context.handle)
+        held.callback(ws.destroy_when_not_in_use)
+        #: what ``fill`` adds, in wait-set order: plain entities as (add, handle); QoS event handlers
+        #: as (handler, event handle), their wait-set index noted in the handler as rclpy does;
+        #: other waitables add their own entities
+        self._adds = [*((ws.add_subscription, sub.handle) for sub in subs),
+                      *((ws.add_client, client.handle) for client in clients),
+                      *((ws.add_service, service.handle) for service in services),
+                      *((ws.add_timer, timer.handle) for timer in timers),
+                      *((ws.add_guard_condition, gc.handle) for gc in guards)]
+        self._event_handlers: list[tuple[Any, Any]] = []
+        self._other_waitables: list[Any] = []
+        for waitable in self._waitables:
+            event = getattr(waitable, "_EventHandler__event", None) if isinstance(waitable, EventHandler) \
+                else None
+            if event is not None:
+                self._event_handlers.append((waitable, event))
+            else:
+                self._other_waitables.append(waitable)
+        #: each kind's entities by rcl pointer; a ready pointer found in none belongs to a waitable
+        self._sub_by = {sub.handle.pointer: (sub, sub.handle.take_message) for sub in subs}
+        self._client_by = {client.handle.pointer: client for client in clients}
+        self._service_by = {service.handle.pointer: service for service in services}
+        self._timer_by = {timer.handle.pointer: timer for timer in timers}
+        self._guard_by = {gc.handle.pointer: gc for gc in guards}
+        #: only kinds the set holds are asked for; the executor's own guard (first, no callback)
+        #: only ends the wait, for ``wake()``, which marks the set dirty, or a task to run
+        self._ask_subs = count.num_subscriptions > 0
+        self._ask_clients = count.num_clients > 0
+        self._ask_services = count.num_services > 0
+        self._ask_timers = count.num_timers > 0
+        self._ask_guards = count.num_guard_conditions > 1
         #: events come only from waitables; rclpy's wait set lists ready events by index only
         self._event_indices = range(count.num_events)
-        #: the handles, in wait-set order, and each kind's entities by rcl pointer
-        self._sub_handles = [sub.handle for sub in self._subs]
-        self._client_handles = [client.handle for client in self._clients]
-        self._service_handles = [service.handle for service in self._services]
-        self._timer_handles = [timer.handle for timer in self._timers]
-        self._guard_handles = [gc.handle for gc in self._guards]
-        self._sub_by = {sub.handle.pointer: sub for sub in self._subs}
-        self._client_by = {client.handle.pointer: client for client in self._clients}
-        self._service_by = {service.handle.pointer: service for service in self._services}
-        self._timer_by = {timer.handle.pointer: timer for timer in self._timers}
-        #: the executor's own guard (first; no callback) only wakes the wait
-        self._guard_by = {gc.handle.pointer: gc for gc in self._guards}
-        #: the rcl pointers of every plain (non-waitable) entity
-        self._plain = {*self._sub_by, *self._client_by, *self._service_by, *self._timer_by, *self._guard_by}
 
     def fill(self) -> None:
         """Put every held entity in the wait set (``rcl_wait`` clears those that were not ready)."""
         ws = self._wait_set
         ws.clear_entities()
-        for handle in self._sub_handles:
-            ws.add_subscription(handle)
-        for handle in self._client_handles:
-            ws.add_client(handle)
-        for handle in self._service_handles:
-            ws.add_service(handle)
-        for handle in self._timer_handles:
-            ws.add_timer(handle)
-        for handle in self._guard_handles:
-            ws.add_guard_condition(handle)
-        for waitable in self._waitables:
+        for add, handle in self._adds:
+            add(handle)
+        if self._event_handlers:
+            add_event = ws.add_event
+            for handler, event in self._event_handlers:  # held: valid even if its destruction is asked
+                handler._event_index = add_event(event)
+        for waitable in self._other_waitables:
             try:
                 waitable.add_to_wait_set(ws)
             except _rclpy.InvalidHandle:
@@ -212,43 +239,72 @@ class _Entities:
                 _failed("waitable", exc)
 
     def wait_and_dispatch(self) -> None:
-        """Wait (the GIL released), note what is ready, fill the wait set again, then take.
+        """Wait (the GIL released), take what is ready, hand it to the loop, then fill the set again.
 
-        The refill comes before the takes, so the thread goes back to waiting, and lets go of the
-        GIL, as soon as its last hand-off to the loop is posted.
+        The plain entities are served first, under one held hand-off: the loop is woken once, when
+        they are all taken. What runs after that (waitables, the refill) overlaps the loop's
+        wake-up; waitables are asked only when a ready entity is none of the plain ones or an
+        event is ready.
         """
         ws = self._wait_set
         ws.wait(_WAIT_TIMEOUT_NS)
-        subs = ws.get_ready_entities("subscription")
-        clients = ws.get_ready_entities("client")
-        services = ws.get_ready_entities("service")
-        timers = ws.get_ready_entities("timer")
-        guards = ws.get_ready_entities("guard_condition")
-        # Ready entities that are none of the plain ones belong to a waitable (action clients and
-        # servers, QoS event handlers): only then are the waitables asked.
-        is_ready, plain = ws.is_ready, self._plain
-        ready = (subs, clients, services, timers, guards)
-        for_waitables = (not all(map(plain.issuperset, ready))
-                         or any(is_ready("event", index) for index in self._event_indices))
-        ready_waitables = [w for w in self._waitables if self._is_ready(w, ws)] if for_waitables else []
+        get_ready = ws.get_ready_entities
+        foreign = False
+        more: list[tuple[Any, Any]] = []
+        hand_off = self._hand_off
+        if hand_off is not None:
+            hand_off.hold()
+        try:
+            if self._ask_timers:
+                for pointer in get_ready("timer"):
+                    if (timer := self._timer_by.get(pointer)) is None:
+                        foreign = True
+                    else:
+                        self._call_timer(timer)
+            if self._ask_subs:
+                for pointer in get_ready("subscription"):
+                    if (entry := self._sub_by.get(pointer)) is None:
+                        foreign = True
+                    elif self._take_messages(*entry, 1):
+                        more.append(entry)
+            if self._ask_guards:
+                for pointer in get_ready("guard_condition"):
+                    if (gc := self._guard_by.get(pointer)) is None:
+                        foreign = True
+                    elif gc.callback is not None:
+                        self._call(gc.callback, "guard condition")
+            if self._ask_clients:
+                for pointer in get_ready("client"):
+                    if (client := self._client_by.get(pointer)) is None:
+                        foreign = True
+                    else:
+                        self._take_responses(client)
+            if self._ask_services:
+                for pointer in get_ready("service"):
+                    if (service := self._service_by.get(pointer)) is None:
+                        foreign = True
+                    else:
+                        self._take_requests(service)
+        finally:
+            if hand_off is not None:
+                hand_off.release()
+        if more:  # the rest of a burst, once the loop is woken for its first messages
+            if hand_off is not None:
+                hand_off.hold()
+            try:
+                for entry in more:
+                    self._take_messages(*entry, _TAKE_BATCH - 1)
+            finally:
+                if hand_off is not None:
+                    hand_off.release()
+        if foreign or self._event_ready(ws):
+            for waitable in [w for w in self._waitables if self._is_ready(w, ws)]:
+                self._serve_waitable(waitable)
         self.fill()
-        for pointer in timers:
-            if (timer := self._timer_by.get(pointer)) is not None:
-                self._call_timer(timer)
-        for pointer in subs:
-            if (sub := self._sub_by.get(pointer)) is not None:
-                self._take_messages(sub)
-        for pointer in guards:
-            if (gc := self._guard_by.get(pointer)) is not None and gc.callback is not None:
-                self._call(gc.callback, "guard condition")
-        for pointer in clients:
-            if (client := self._client_by.get(pointer)) is not None:
-                self._take_responses(client)
-        for pointer in services:
-            if (service := self._service_by.get(pointer)) is not None:
-                self._take_requests(service)
-        for waitable in ready_waitables:
-            self._serve_waitable(waitable)
+
+    def _event_ready(self, ws: Any) -> bool:
+        is_ready = ws.is_ready
+        return any(is_ready("event", index) for index in self._event_indices)
 
     @staticmethod
     def _is_ready(waitable: Any, ws: Any) -> bool:
@@ -277,18 +333,18 @@ class _Entities:
             return
         self._call(timer.callback, "timer")
 
-    def _take_messages(self, sub: Any) -> None:
-        handle, msg_type, raw = sub.handle, sub.msg_type, sub.raw
-        callback = sub.callback
-        message_only = sub._callback_type is Subscription.CallbackType.MessageOnly
-        for _ in range(_TAKE_BATCH):
+    def _take_messages(self, sub: Any, take: Any, count: int) -> bool:
+        """Take up to ``count`` messages with ``take``; whether the last take found one."""
+        msg_type, raw = sub.msg_type, sub.raw
+        callback, message_only = sub._callback, sub._callback_type is _MESSAGE_ONLY
+        for _ in range(count):
             try:
-                msg_info = handle.take_message(msg_type, raw)
+                msg_info = take(msg_type, raw)
             except Exception as exc:
                 _failed("subscription take", exc)
-                return
+                return False
             if msg_info is None:
-                return
+                return False
             try:
                 result = callback(msg_info[0]) if message_only else callback(*msg_info)
             except Exception as exc:
@@ -296,6 +352,7 @@ class _Entities:
                 continue
             if result is not None and inspect.iscoroutine(result):
                 self._executor.run_coroutine(result)
+        return True
 
     def _take_responses(self, client: Any) -> None:
         for _ in range(_TAKE_BATCH):
