@@ -64,9 +64,8 @@ class JazzyBridge(RosBridge):
         context = Context()
         rclpy.init(args=self._args, context=context, domain_id=self._domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        inbox = Inbox(loop)
         try:
-            thread = ExecutorThread(context, self._executor_kind, loop, inbox)
+            thread = ExecutorThread(context, self._executor_kind, loop)
             # A hidden node, never spun, keeps the DDS participant until aclose(): the participant
             # goes with the context's last node, and destroying it while the executor thread runs
             # can deadlock (Fast DDS waits for a listener that waits for the GIL).
@@ -75,7 +74,7 @@ class JazzyBridge(RosBridge):
         except BaseException:
             context.shutdown()
             raise
-        self._context, self._inbox, self._thread = context, inbox, thread
+        self._context, self._inbox, self._thread = context, Inbox(loop), thread
         thread.start()
 
     async def aclose(self) -> None:

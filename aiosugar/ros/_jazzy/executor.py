@@ -15,7 +15,7 @@ from rclpy.task import Future
 
 from ..._log import RateLimitedLog
 from ..executors import ExecutorKind, check_executor_kind
-from .waitset import HandOff, WaitSetExecutor
+from .waitset import WaitSetExecutor
 
 log = logging.getLogger("aiosugar.ros")
 _limited = RateLimitedLog(log)
@@ -36,18 +36,15 @@ class ExecutorThread:
     ``kind``: ``"waitset"`` (:class:`WaitSetExecutor`, the thread owns one rcl wait set: entity
     churn cannot crash it), ``"events"`` (rclpy's C++ EventsExecutor, which in rclpy 7.1.6 is known
     to crash the process with SIGSEGV when entities or peers come and go) or ``"single"``
-    (``SingleThreadedExecutor``). ``hand_off`` (the bridge's ``Inbox``) is held by the waitset
-    executor while it serves one wake-up, so the loop is woken once per wake-up. An exception
-    escaping a spin (a broken entity, a bug in rclpy) is logged and the thread keeps serving the
-    other entities.
+    (``SingleThreadedExecutor``). An exception escaping a spin (a broken entity, a bug in rclpy) is
+    logged and the thread keeps serving the other entities.
     """
 
-    def __init__(self, context: Context, kind: ExecutorKind, loop: asyncio.AbstractEventLoop,
-                 hand_off: HandOff | None = None) -> None:
+    def __init__(self, context: Context, kind: ExecutorKind, loop: asyncio.AbstractEventLoop) -> None:
         check_executor_kind(kind)
         self.executor: Executor
         if kind == "waitset":
-            self.executor = WaitSetExecutor(context=context, hand_off=hand_off)
+            self.executor = WaitSetExecutor(context=context)
         elif kind == "events":
             self.executor = EventsExecutor(context=context)
         else:

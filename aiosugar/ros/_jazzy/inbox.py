@@ -16,43 +16,27 @@ class Inbox:
     """Work posted by the executor thread, run in order on the loop.
 
     ``post`` appends to a deque (thread-safe) and schedules a drain only when none is pending, so a
-    burst that arrives while the loop is busy costs a single ``call_soon_threadsafe``. Between
-    ``hold`` and ``release`` (the executor thread serving one wake-up) nothing is scheduled: the
-    loop is woken once, at ``release``, for everything posted meanwhile. A drain runs only the
-    items present when it starts, so a flood cannot starve other loop tasks.
+    burst that arrives while the loop is busy costs a single ``call_soon_threadsafe``. A drain runs
+    only the items present when it starts, so a flood cannot starve other loop tasks.
     """
 
     def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
         self._loop = loop
         self._items: deque[tuple[Callable[..., Any], tuple[Any, ...]]] = deque()
         self._scheduled = False
-        self._held = False
         self._waiting: weakref.WeakSet[asyncio.Future[Any]] = weakref.WeakSet()
 
     def post(self, fn: Callable[..., Any], *args: Any) -> None:
         """Run ``fn(*args)`` on the loop (callable from any thread)."""
         self._items.append((fn, args))
-        if not self._scheduled and not self._held:
-            self._schedule()
-
-    def hold(self) -> None:
-        """Posts queue without waking the loop until ``release`` (one thread holds at a time)."""
-        self._held = True
-
-    def release(self) -> None:
-        """Wake the loop for what was posted since ``hold``, unless a drain is already pending."""
-        self._held = False  # before the check: a post from another thread meanwhile sees it cleared
-        if self._items and not self._scheduled:
-            self._schedule()
-
-    def _schedule(self) -> None:
-        self._scheduled = True
-        try:
-            self._loop.call_soon_threadsafe(self._drain)
-        except RuntimeError:  # the loop is closed: nothing will ever run these
-            log.warning("event loop closed: %d pending ROS callbacks dropped", len(self._items))
-            self._items.clear()
-            self._scheduled = False
+        if not self._scheduled:
+            self._scheduled = True
+            try:
+                self._loop.call_soon_threadsafe(self._drain)
+            except RuntimeError:  # the loop is closed: nothing will ever run these
+                log.warning("event loop closed: %d pending ROS callbacks dropped", len(self._items))
+                self._items.clear()
+                self._scheduled = False
 
     def track(self, future: asyncio.Future[Any]) -> None:
         """A loop future that only ROS can complete: failed by ``close`` if still pending then."""

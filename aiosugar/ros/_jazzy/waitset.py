@@ -27,7 +27,7 @@ import inspect
 import logging
 import threading
 from contextlib import ExitStack
-from typing import Any, Protocol
+from typing import Any
 
 from rclpy.context import Context
 from rclpy.event_handler import EventHandler
@@ -49,24 +49,12 @@ _TAKE_BATCH = 256
 _WAIT_TIMEOUT_NS = 3600 * 10**9
 
 
-class HandOff(Protocol):
-    """Where the callbacks of one wake-up hand their work to the loop (the bridge's ``Inbox``)."""
-
-    def hold(self) -> None:
-        """Until ``release``, work handed off is queued without waking the loop."""
-
-    def release(self) -> None:
-        """Wake the loop once for the work queued since ``hold`` (none if nothing was)."""
-
-
 class WaitSetExecutor(Executor):
     """Serves the entities of its nodes from one rcl wait set; see the module docstring."""
 
-    def __init__(self, *, context: Context, hand_off: HandOff | None = None) -> None:
+    def __init__(self, *, context: Context) -> None:
         self._dirty = True
         self._stopping = threading.Event()
-        #: held while the plain entities of one wake-up are served, released once they all are
-        self.hand_off = hand_off
         super().__init__(context=context)
 
     # Every entity change of rclpy nodes reaches one of these three.
@@ -150,7 +138,6 @@ class _Entities:
 
     def __init__(self, executor: WaitSetExecutor, held: ExitStack) -> None:
         self._executor = executor
-        self._hand_off = executor.hand_off
         guard = executor._guard
         assert guard is not None, "the executor was shut down"
         subs: list[Any] = []
@@ -239,64 +226,50 @@ class _Entities:
                 _failed("waitable", exc)
 
     def wait_and_dispatch(self) -> None:
-        """Wait (the GIL released), take what is ready, hand it to the loop, then fill the set again.
+        """Wait (the GIL released), take what is ready, then fill the wait set again.
 
-        The plain entities are served first, under one held hand-off: the loop is woken once, when
-        they are all taken. What runs after that (waitables, the refill) overlaps the loop's
-        wake-up; waitables are asked only when a ready entity is none of the plain ones or an
-        event is ready.
+        The first message of each ready subscription is taken first: its callback's hand-off to
+        the loop is the first thing a wake-up does. The rest (the rest of a burst, timers, guards,
+        responses, requests, waitables, the refill) runs after it, overlapping the loop's wake-up.
+        Waitables are asked only when a ready entity is none of the plain ones or an event is ready.
         """
         ws = self._wait_set
         ws.wait(_WAIT_TIMEOUT_NS)
         get_ready = ws.get_ready_entities
         foreign = False
         more: list[tuple[Any, Any]] = []
-        hand_off = self._hand_off
-        if hand_off is not None:
-            hand_off.hold()
-        try:
-            if self._ask_timers:
-                for pointer in get_ready("timer"):
-                    if (timer := self._timer_by.get(pointer)) is None:
-                        foreign = True
-                    else:
-                        self._call_timer(timer)
-            if self._ask_subs:
-                for pointer in get_ready("subscription"):
-                    if (entry := self._sub_by.get(pointer)) is None:
-                        foreign = True
-                    elif self._take_messages(*entry, 1):
-                        more.append(entry)
-            if self._ask_guards:
-                for pointer in get_ready("guard_condition"):
-                    if (gc := self._guard_by.get(pointer)) is None:
-                        foreign = True
-                    elif gc.callback is not None:
-                        self._call(gc.callback, "guard condition")
-            if self._ask_clients:
-                for pointer in get_ready("client"):
-                    if (client := self._client_by.get(pointer)) is None:
-                        foreign = True
-                    else:
-                        self._take_responses(client)
-            if self._ask_services:
-                for pointer in get_ready("service"):
-                    if (service := self._service_by.get(pointer)) is None:
-                        foreign = True
-                    else:
-                        self._take_requests(service)
-        finally:
-            if hand_off is not None:
-                hand_off.release()
-        if more:  # the rest of a burst, once the loop is woken for its first messages
-            if hand_off is not None:
-                hand_off.hold()
-            try:
-                for entry in more:
-                    self._take_messages(*entry, _TAKE_BATCH - 1)
-            finally:
-                if hand_off is not None:
-                    hand_off.release()
+        if self._ask_subs:
+            for pointer in get_ready("subscription"):
+                if (entry := self._sub_by.get(pointer)) is None:
+                    foreign = True
+                elif self._take_messages(*entry, 1):
+                    more.append(entry)
+            for entry in more:
+                self._take_messages(*entry, _TAKE_BATCH - 1)
+        if self._ask_timers:
+            for pointer in get_ready("timer"):
+                if (timer := self._timer_by.get(pointer)) is None:
+                    foreign = True
+                else:
+                    self._call_timer(timer)
+        if self._ask_guards:
+            for pointer in get_ready("guard_condition"):
+                if (gc := self._guard_by.get(pointer)) is None:
+                    foreign = True
+                elif gc.callback is not None:
+                    self._call(gc.callback, "guard condition")
+        if self._ask_clients:
+            for pointer in get_ready("client"):
+                if (client := self._client_by.get(pointer)) is None:
+                    foreign = True
+                else:
+                    self._take_responses(client)
+        if self._ask_services:
+            for pointer in get_ready("service"):
+                if (service := self._service_by.get(pointer)) is None:
+                    foreign = True
+                else:
+                    self._take_requests(service)
         if foreign or self._event_ready(ws):
             for waitable in [w for w in self._waitables if self._is_ready(w, ws)]:
                 self._serve_waitable(waitable)
