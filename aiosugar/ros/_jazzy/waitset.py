@@ -13,7 +13,9 @@ What it guarantees, by construction:
 - Only the thread that serves the wait set touches it; DDS threads never call into Python (no rmw
   listener callbacks are installed, unlike rclpy 7.1.6's EventsExecutor).
 - Each wake-up takes everything that is ready (up to ``_TAKE_BATCH`` per entity, the rest on the
-  next pass at once), so a burst costs one wait per batch, not one per message.
+  next pass at once), so a burst costs one wait per batch, not one per message. The first message
+  of each ready subscription is taken before anything else, so its hand-off to the loop waits for
+  no other work of the wake-up (the rest of the burst, other entities, the refill of the set).
 
 Callbacks run on the serving thread. A callback that raises is logged (rate-limited) and the
 executor keeps serving; a callback that returns a coroutine is driven as an rclpy ``Task`` on the
