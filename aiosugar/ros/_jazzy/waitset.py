@@ -371,6 +371,8 @@ class _Entities:
             for future in waitable._futures:
                 future._set_executor(self._executor)
             coro = waitable.execute(data)
+        except _rclpy.InvalidHandle:  # its destruction was asked since the fill: nothing to serve
+            return
         except Exception as exc:
             _failed("waitable", exc)
             return
