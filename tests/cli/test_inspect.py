@@ -122,7 +122,7 @@ def test_the_six_flows(view: dict[str, Any]) -> None:
 
 def test_the_header_components_and_bridges(view: dict[str, Any], six_flows: Path) -> None:
     assert (view["schema"], view["version"]) == ("aiosugar.inspect", 1)
-    assert view["recipe"] == f"{six_flows}:launcher" and view["namespace"] == "robot"
+    assert view["recipe"] == f"{six_flows}:launcher" and view["namespace"] == "/robot"
     assert view["components"] == [
         {"name": "planner", "class": f"{six_flows}:Planner", "process": "own", "activate_on_start": True},
         {"name": "driver", "class": f"{six_flows}:Planner", "process": "launcher",
