@@ -260,11 +260,11 @@ class RosParameters:
         self.getter = self.node.client(GetParameters, f"/{name}/get_parameters")
         self.setter = self.node.client(SetParameters, f"/{name}/set_parameters")
 
-    async def get(self, names: list[str]) -> dict[str, object]:
+    async def get(self, names: list[str], timeout: float = 10) -> dict[str, object]:
         from rcl_interfaces.srv import GetParameters
         from rclpy.parameter import parameter_value_to_python
 
-        response = await self.node.call(self.getter, GetParameters.Request(names=names), timeout=10)
+        response = await self.node.call(self.getter, GetParameters.Request(names=names), timeout=timeout)
         values = [parameter_value_to_python(value) for value in response.values]
         return {name: list(value) if not isinstance(value, bool | int | float | str) else value
                 for name, value in zip(names, values, strict=True)}
@@ -399,7 +399,7 @@ async def test_typed_values_set_at_run_time_survive_a_respawn(ros, tmp_path: Pat
     import os
     import signal
 
-    from aiosugar.errors import ServerLostError
+    from aiosugar.errors import CallTimeoutError, ServerLostError
     from tests._support.waiting import until
 
     params = RosParameters(ros, "planner")
@@ -420,10 +420,14 @@ async def test_typed_values_set_at_run_time_survive_a_respawn(ros, tmp_path: Pat
         await until(lambda: launcher._processes["planner"] is not old
                     and launcher._processes["planner"].lifecycle_state == "active", 20, "ACTIVE again")
         assert await launcher.execute(Action(planner.described)) == described(changed)
-        for _ in range(20):  # the client may still know the dead process's server for a while
+        # the client may still know the dead process's server for a while, and Fast DDS drops the
+        # answer to a request the new server got before it matched the client: ask again, in 20 s
+        deadline = asyncio.get_running_loop().time() + 20
+        while True:
             try:
-                values = await params.get(["limits.speed", "gains"])
+                values = await params.get(["limits.speed", "gains"], timeout=2)
                 break
-            except ServerLostError:
-                await asyncio.sleep(0.5)
+            except (ServerLostError, CallTimeoutError):
+                if asyncio.get_running_loop().time() > deadline:
+                    raise
         assert values == {"limits.speed": 6.0, "gains": [7.0, 8.0]}
