@@ -25,13 +25,14 @@ import sys
 import threading
 from typing import TextIO
 
+from aiosugar._core.log import LOG_LEVELS
+
 #: the environment variable read for the level when none is given
 LOG_LEVEL_ENV = "AIOSUGAR_LOG_LEVEL"
 #: the format of aiosugar's records unless another is given
 DEFAULT_FORMAT = "%(levelname)s %(name)s: %(message)s"
 #: level names accepted (any case), as ROS names them, with Python's ``warning``/``critical`` too
-LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING, "warning": logging.WARNING,
-          "error": logging.ERROR, "fatal": logging.CRITICAL, "critical": logging.CRITICAL}
+LEVELS = {**LOG_LEVELS, "warning": logging.WARNING, "critical": logging.CRITICAL}
 
 _ROOT = "aiosugar"
 _MARK = "_aiosugar_handler"

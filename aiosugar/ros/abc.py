@@ -12,6 +12,7 @@ from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from .._core.log import LOG_LEVELS
 from .._core.resources import AsyncResource
 
 #: A message handler run on the loop: ``def`` (called inline) or ``async def`` (awaited in order).
@@ -149,7 +150,7 @@ class LifecycleState(Protocol):
 
 
 #: ``set_log_level`` names, lowest first (rclpy's ``LoggingSeverity`` names, lower case)
-LOG_LEVEL_NAMES = ("debug", "info", "warn", "error", "fatal")
+LOG_LEVEL_NAMES = tuple(LOG_LEVELS)
 
 
 class Parameters(ABC):

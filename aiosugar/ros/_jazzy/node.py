@@ -170,7 +170,7 @@ class JazzyNode(RosNode):
         namespace, _, name = node.rstrip("/").rpartition("/")
         try:
             found = self.rcl.get_service_names_and_types_by_node(name, namespace or "/")
-        except NodeNameNonExistentError:  # not (or no longer) in the graph
+        except NodeNameNonExistentError:  # no node of that name in the graph: it serves nothing
             return []
         return sorted(found)
 
