@@ -11,7 +11,7 @@
 
 The components run in the launcher's process (``in-process``), in a process of their own
 (``multiprocess``), or, for results, in the process that replaced a killed one (``respawned``);
-a plain rclpy process (``_support/peers/level.py``, ``_support/peers/typed_publisher.py``)
+a plain rclpy process (``_support/peers/level.py``, as ``/peer/level`` or ``/peer/typed_publisher``)
 publishes what the events watch.
 """
 
@@ -219,7 +219,7 @@ async def test_a_publisher_of_another_type_is_warned_about_once(
     warning = ("topic '/typed': /results subscribes to it as std_msgs/msg/Float32, but /peer/typed_publisher "
                "publishes it as std_msgs/msg/Float64: none of those messages arrive")
     async with launcher:
-        peer("typed_publisher.py", TYPED)
+        peer("level.py", TYPED, "1.0", "Float64", "typed_publisher")
         await until(lambda: warning in output.text, 20, "the type warning")
         assert await launcher.execute(Action(results.pair)) == [1.0, "a"]  # the component still serves
     assert output.text.count(warning) == 1
@@ -229,7 +229,7 @@ async def test_the_type_watch_warns_once_per_publisher_and_type(
         ros: Any, peer: Callable[..., object], caplog: pytest.LogCaptureFixture) -> None:
     node = ros.create_node("watcher")
     node.subscribe(TYPED, Float32, 10)
-    peer("typed_publisher.py", TYPED)
+    peer("level.py", TYPED, "1.0", "Float64", "typed_publisher")
     await until(lambda: "/peer/typed_publisher publishes it as std_msgs/msg/Float64" in caplog.text, 20,
                 "the type warning")
     for _ in range(3):
