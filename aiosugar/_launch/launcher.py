@@ -502,17 +502,20 @@ class Launcher(AsyncResource):
                 if isinstance(result, BaseException):
                     log.error("component '%s' did not shut down cleanly: %r", name, result)
             leftovers, self._processes = self._processes.leftovers, ComponentProcesses({})
-            if leftovers:
-                # a killed child never released the ports it used, so their owners (this process
-                # among them) cannot delete them on close: sweep what we mapped once we are closed
-                leftovers |= await _shm.snapshot(os.getpid())
             closing = self._bridge is not None
+            if closing:
+                # Fast DDS counts a port file's users and its last user removes it, but a
+                # participant killed anywhere on the host (a child, a peer, an earlier run) never
+                # gives its count back, so nobody does: once closed, sweep what this process and
+                # its children used that no live process uses
+                leftovers |= await _shm.snapshot(os.getpid())
             if self._bridge is not None:
                 bridge, self._bridge = self._bridge, None
                 await bridge.aclose()
             if leftovers:
                 removed = await _shm.sweep(leftovers)
-                log.info("removed %d shared-memory file(s) left by killed component processes", len(removed))
+                if removed:
+                    log.info("removed %d shared-memory file(s) no process uses any more", len(removed))
             if closing:
                 log.info("shut down")
 

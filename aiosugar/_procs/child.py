@@ -13,11 +13,14 @@ Its output never blocks it: descriptors 1 and 2 and Python logging go through a 
 ``aiosugar._procs.output.OutputRelay`` (lines longer than ``MAX_LINE`` are cut, lines the launcher's
 pipe cannot take are dropped and counted, a write error drops the line), and SIGPIPE is ignored,
 so a launcher that died, stopped reading or cannot write its own output never stops or kills
-the component. At exit, what is still queued gets ``_FLUSH_S`` seconds. A process whose parent
-started from scratch whose stdin ended without the launcher's ``bye`` (the launcher died)
-removes, on its way out, the shared-memory segments of dead participants
-(``aiosugar._procs.shm.remove_zombie_segments``: the launcher's, a killed sibling's); a forked one
-leaves that to its fork server, which outlives it.
+the component. At exit, what is still queued gets ``_FLUSH_S`` seconds.
+
+A process whose stdin ended without the launcher's ``bye`` (the launcher died) unlinks its own
+participant's segments before closing it, so that it leaves none even when closing hangs and
+the shutdown deadline ends it. One started from scratch also removes, on its way out, the
+segments of dead participants (``aiosugar._procs.shm.remove_zombie_segments``: the launcher's,
+a killed sibling's) and the port files it used that no live process uses; a forked one leaves
+that to its fork server, which outlives it.
 """
 
 from __future__ import annotations
@@ -82,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             select.select([launcher], [], [], _ORPHAN_WAIT_S)  # its locks are released once it is gone
             _shm.remove_zombie_segments(min_age=0.0, among=launcher_segments)
             _shm.remove_zombie_segments()
+            _shm.remove_orphans(session.files)  # ports whose count the dead launcher left stuck
         sys.stdout.flush()
         sys.stderr.flush()
         relay.close(_FLUSH_S)
@@ -97,6 +101,8 @@ class Session:
         self.bye = False
         #: stdin ended without a ``bye``: the launcher died
         self.orphaned = False
+        #: the shared-memory files the process used, read when it started shutting down
+        self.files: set[str] = set()
 
 
 def _still_running(grace: float) -> list[threading.Thread]:
@@ -178,6 +184,9 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
             # participant while it removes a peer that vanished (a SIGKILLed launcher), spinning
             # with the GIL held, so the deadline is faulthandler's C thread (it needs no GIL).
             faulthandler.dump_traceback_later(SHUTDOWN_DEADLINE_S, exit=True)
+            session.files = await _shm.snapshot(os.getpid())
+            if session.orphaned:  # that deadlock's case: whatever happens next, leave no segment
+                _shm.remove_own_segments(session.files)
             for task in (reading, *running):  # shutting down: commands in flight end here
                 task.cancel()
             await asyncio.gather(reading, *running, return_exceptions=True)

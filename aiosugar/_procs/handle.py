@@ -100,7 +100,9 @@ class ComponentProcess:
         self._tasks: list[asyncio.Task[None]] = []
         self._tail: collections.deque[str] = collections.deque(maxlen=_TAIL_LINES)
         self._shm: set[str] = set()
-        #: shared-memory files of this (killed) process that others still mapped when it was reaped
+        #: shared-memory files this process used that were still there when it was reaped: port
+        #: files are removed by their last user only while no participant that used them was
+        #: killed (Fast DDS counts their users), so whoever outlives it sweeps them at its end
         self.leftovers: set[str] = set()
         self._closing = False
         self.returncode: int | None = None
@@ -229,7 +231,8 @@ class ComponentProcess:
             if removed:
                 log.info("component '%s' %s: removed %d shared-memory file(s)", self.name, self.how_it_ended,
                          len(removed))
-            self.leftovers = self._shm - set(removed)
+            self._shm -= set(removed)
+        self.leftovers = {path for path in self._shm if os.path.exists(path)}
         return code
 
     async def _pump_output(self) -> None:

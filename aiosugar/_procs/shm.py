@@ -86,6 +86,15 @@ def remove_segments_of_dead(paths: Iterable[str]) -> list[str]:
     return _unlink(own_segments(paths))
 
 
+def remove_own_segments(paths: Iterable[str]) -> list[str]:
+    """Unlink the segments (and their lock files) that the calling process owns among ``paths``
+    (its own ``files_of``), ahead of closing its participant: a process that must end even if
+    closing it hangs then leaves none behind. Peers that mapped them keep their mappings; one
+    that has not opened them yet cannot any more, so this is for a process whose peers are gone
+    or going."""
+    return _unlink(own_segments(paths))
+
+
 def orphans(paths: Iterable[str]) -> set[str]:
     """Those of ``paths`` that exist and that no live process maps or holds open (a port's lock
     and mutex files count as used while the port file is)."""

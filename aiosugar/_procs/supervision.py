@@ -80,7 +80,8 @@ class ComponentProcesses:
         self.stale_reports = 0
         #: kills, reaps and port snapshots under way (awaited on close)
         self._background: set[asyncio.Task[None]] = set()
-        #: shared-memory files of killed processes that live participants still mapped
+        #: shared-memory files the processes used that were still there when they ended (the
+        #: launcher sweeps those nobody uses once it is closed: see ``ComponentProcess.leftovers``)
         self.leftovers: set[str] = set()
 
     def prepare(self) -> None:
@@ -298,10 +299,9 @@ class ComponentProcesses:
         if self._liveness is not None:
             self._liveness.close()
         await asyncio.gather(*self._background, return_exceptions=True)
-        if self.leftovers:  # a child died uncleanly: the ports the others use may be stuck too
-            for process in self._processes.values():
-                if process.pid is not None and process.returncode is None:
-                    self.leftovers |= await _shm.snapshot(process.pid)
+        for process in self._processes.values():  # the ports a killed peer left stuck, if any
+            if process.pid is not None and process.returncode is None:
+                self.leftovers |= await _shm.snapshot(process.pid)
         names = list(self._processes)
         results = await asyncio.gather(*(self._processes[name].aclose(grace) for name in names),
                                        return_exceptions=True)

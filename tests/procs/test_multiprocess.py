@@ -6,6 +6,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -115,8 +116,10 @@ async def test_a_fork_server_that_cannot_import_its_preload_fails_spawns_clearly
     assert not descendants(os.getpid())
 
 
-@pytest.mark.parametrize("spawn", ["fork", "exec"])
-def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory(spawn: str) -> None:
+def interrupt_bringup(spawn: str, meanwhile: Callable[[set[str]], None] | None = None) -> set[str]:
+    """Run ``hanging_bringup.py 3``, SIGINT it once its three component processes hang in
+    configure (after ``meanwhile(their files)``, if given), check that it and they end cleanly;
+    the Fast DDS files they used."""
     recipe = subprocess.Popen([sys.executable, str(RECIPES / "hanging_bringup.py"), "3"],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                               env={**os.environ, SPAWN_ENV: spawn})
@@ -133,6 +136,8 @@ def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory(spawn: str
         assert len(spawned) == (4 if spawn == "fork" else 3)  # the fork server, if any, and three
         ours = set().union(*(_shm.files_of(pid) for pid in (recipe.pid, *spawned)))
         assert ours  # Fast DDS segments and ports
+        if meanwhile is not None:
+            meanwhile(ours)
         recipe.send_signal(signal.SIGINT)
         assert recipe.wait(30) == 0
         rest = recipe.stdout.read()
@@ -145,4 +150,32 @@ def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory(spawn: str
     while any(alive(pid) for pid in spawned) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(alive(pid) for pid in spawned)
+    return ours
+
+
+@pytest.mark.parametrize("spawn", ["fork", "exec"])
+def test_ctrl_c_during_bringup_leaves_no_process_and_no_shared_memory(spawn: str) -> None:
+    ours = interrupt_bringup(spawn)
     assert _shm.orphans(ours) == set()  # gone, or port files other live participants still use
+
+
+@pytest.mark.parametrize("spawn", ["fork", "exec"])
+def test_ports_a_killed_peer_left_counted_are_removed_when_the_launcher_ends(spawn: str, peer) -> None:
+    """Fast DDS counts a port file's users and only its last user removes it: a participant
+    SIGKILLed while it used the launcher's ports never gives its count back, so the launcher
+    sweeps, once closed, what it and its children used that nobody uses."""
+    def kill_a_peer_that_talked_to_them(ours: set[str]) -> None:
+        intruder = peer("level.py", "stuck_ports_level", "1.0")
+        ports = {path for path in ours if "fastrtps_port" in path}
+        deadline = time.monotonic() + 30
+        while not (shared := _shm.files_of(intruder.proc.pid) & ports):
+            assert time.monotonic() < deadline, "the peer never opened a port of the launcher's"
+            time.sleep(0.05)
+        files = _shm.files_of(intruder.proc.pid)
+        intruder.proc.kill()
+        intruder.proc.wait()
+        _shm.remove_segments_of_dead(files)  # its own segment: ours to remove, it was ours to kill
+        assert shared
+
+    ours = interrupt_bringup(spawn, kill_a_peer_that_talked_to_them)
+    assert _shm.orphans(ours) == set()

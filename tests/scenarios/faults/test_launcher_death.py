@@ -142,7 +142,8 @@ def test_children_of_a_sigkilled_launcher_shut_down_cleanly_within_a_second(spaw
     for _ in range(_RUNS):
         outcome = signal_launcher(spawn, signal.SIGKILL, "bringup")
         assert outcome.returncode == -signal.SIGKILL
-        assert outcome.children_left == set(), f"segments of the children left: {outcome.children_left}"
+        assert outcome.children_left == set(), (f"segments of the children left: {outcome.children_left} "
+                                                f"({outcome.seconds:.2f} s); output:\n{outcome.output}")
         # the launcher's own: removed by its fork server or its last child once they ended; in
         # exec mode it was left in 1 of 15 kills (cause not found yet): counted and reported, and
         # the next launcher's start removes it (a dead owner's segment)
