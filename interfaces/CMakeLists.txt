@@ -24,7 +24,9 @@ find_package(service_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ComponentStatus.msg"
   "msg/ActionTrace.msg"
+  "msg/RunTrace.msg"
   "srv/ExecuteMethod.srv"
+  "srv/Describe.srv"
   DEPENDENCIES builtin_interfaces service_msgs
 )
 

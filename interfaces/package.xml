@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>aiosugar_interfaces</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Interfaces of aiosugar that no standard ROS 2 interface covers: component status, ExecuteMethod, action traces</description>
   <maintainer email="dev@aiosugar.invalid">aiosugar developers</maintainer>
   <license>Apache-2.0</license>

@@ -195,6 +195,8 @@ class EventEngine(Owner, AsyncResource):
         self._waiters = RunWaiters()
         self._on_outcome = on_outcome
         self._on_run = on_run
+        #: runs completed so far (the last one's ``seq``)
+        self._completed = 0
         self._on_discard = on_discard
         #: topic keys the engine does not subscribe to: whoever made it feeds them
         self._unsubscribed = frozenset(unsubscribed)
@@ -521,6 +523,8 @@ class EventEngine(Owner, AsyncResource):
         return outcome
 
     def _finished(self, run: EventRun) -> None:
+        self._completed += 1
+        run.owner, run.seq = self.owner, self._completed
         self._listeners.publish(run)
         self._waiters.resolve(run)
         if self._on_run is not None:

@@ -47,6 +47,10 @@ class EventRun:
 
     trigger: Trigger
     outcomes: list[ActionOutcome] = field(default_factory=list)
+    #: the fully qualified node name of the engine that ran it ("" until it completed)
+    owner: str = ""
+    #: that engine's run number: 1, 2, ... in completion order, per process (0 until it completed)
+    seq: int = 0
 
     @property
     def event(self) -> Event:

@@ -18,7 +18,7 @@ import asyncio
 import functools
 import logging
 import os
-from collections.abc import Awaitable, Iterable, Sequence
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, Sequence
 from typing import Any
 
 from aiosugar_interfaces.srv import ExecuteMethod
@@ -28,7 +28,7 @@ from aiosugar._component.component import BaseComponent
 from aiosugar._component.decorators import check_exposed
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
 from aiosugar._core.checks import is_positive_finite
-from aiosugar._core.exceptions import BringupError, EngineStoppedError, NameConflictError, ProcessExitedError
+from aiosugar._core.exceptions import BringupError, NameConflictError, ProcessExitedError
 from aiosugar._core.log import LOG_LEVELS
 from aiosugar._core.logs import configure_default_logging, current_settings
 from aiosugar._core.resources import AsyncResource
@@ -41,6 +41,7 @@ from aiosugar._engine.topics import resolve_name
 from aiosugar._launch.inspection import Declaration
 from aiosugar._launch.monitor import Monitor, bridge_event
 from aiosugar._launch.routing import MONITOR_NODE, RoutingPlan, component_of, lifecycle_target, route
+from aiosugar._launch.runs import SystemRuns
 from aiosugar._procs import shm as _shm
 from aiosugar._procs import spec
 from aiosugar._procs.remote_runs import RemoteRuns
@@ -106,6 +107,10 @@ class Launcher(AsyncResource):
         self._respawn_policy: RespawnPolicy | None = None
         self._liveness_timeout: float | None = None
         self._remote_runs: dict[str, RemoteRuns] = {}
+        #: every run of every owner, from the moment the system starts (a new one per start)
+        self._runs = SystemRuns()
+        #: the run listeners this launcher added to its in-process components
+        self._run_listeners: list[tuple[BaseComponent, Callable[[EventRun], None]]] = []
         self._specs: dict[str, spec.ProcessSpec] = {}
         #: per component process, its spec as first sent (a respawn's is that, with a config state)
         self._encoded: dict[str, bytes] = {}
@@ -275,7 +280,8 @@ class Launcher(AsyncResource):
                  len(in_child))
         try:
             await self._check_names(bridge, discovering_since)
-            self._monitor = Monitor(bridge, plan, self.namespace, rebind=self._bound_here)
+            self._monitor = Monitor(bridge, plan, self.namespace, rebind=self._bound_here,
+                                    on_run=functools.partial(self._runs.ran, MONITOR_NODE))
             self._watch_remote_runs(routed)
             self._processes.supervise(self._monitor.node, self.namespace)
             attaching = [(name, self._processes.spawn_first(name)) for name in self._processes]
@@ -401,6 +407,7 @@ class Launcher(AsyncResource):
         for link in plan.bridges:
             component_event = bridge_event(link)
             self._bridged.setdefault(link.event.id, []).append(component_event)
+            self._runs.alias(component_event.id, link.event.id)
             routed[link.component].append((component_event, list(link.actions)))
         return routed
 
@@ -439,7 +446,8 @@ class Launcher(AsyncResource):
             self._execute_clients[name] = self._monitor.node.client(ExecuteMethod, service)
             if routed[name]:
                 events = {event.id: (event, len(actions)) for event, actions in routed[name]}
-                self._remote_runs[name] = runs = RemoteRuns(events)
+                self._remote_runs[name] = runs = RemoteRuns(events, functools.partial(self._runs.ran, name))
+                self._runs.count_gaps(lambda runs=runs: runs.gaps)
                 self._processes.on_runs(name, runs.feed)
 
     async def _answering(self, name: str) -> None:
@@ -467,6 +475,15 @@ class Launcher(AsyncResource):
     async def _attach(self, component: BaseComponent, routed: list[tuple[Event, list[Action]]]) -> None:
         assert self._bridge is not None
         node = await component.attach(self._bridge, self.namespace, routed)
+        ids = {event.id for event, _ in routed}
+        system_runs = self._runs
+
+        def ran(run: EventRun) -> None:
+            if run.event.id in ids:
+                system_runs.ran(component.node_name, run)
+
+        component.run_listeners.append(ran)
+        self._run_listeners.append((component, ran))
         if component.node_name in self._log_levels:
             node.set_log_level(self._log_levels[component.node_name])
 
@@ -492,6 +509,11 @@ class Launcher(AsyncResource):
             for runs in self._remote_runs.values():
                 runs.close()
             self._remote_runs.clear()
+            for component, listener in self._run_listeners:
+                component.run_listeners.remove(listener)
+            self._run_listeners.clear()
+            self._runs.close()
+            self._runs = SystemRuns()
             self._execute_clients.clear()
             local = [c for c in self._components if c.node_name not in self._processes]
             detached, closed = await asyncio.gather(
@@ -527,32 +549,37 @@ class Launcher(AsyncResource):
         named += self._remote_runs.items()
         return [found for name, found in named if owner in (None, name)]
 
-    def _waits(self, event: Event, timeout: float | None, owner: str | None) -> list[Awaitable[EventRun]]:
-        """A wait for the next run of ``event``'s actions at each running owner (or just ``owner``),
-        by the event it knows it by (a callable event's component side is its bridge event)."""
-        known = (event, *self._bridged.get(event.id, ()))
-        return [found.wait_for(e, timeout) for found in self._owners(owner)
-                for e in known if found.watches(e)]
-
     async def wait_for(self, event: Event, timeout: float | None = None,
                        owner: str | None = None) -> EventRun:
-        """The next run of ``event``'s actions, from the first owner that completes one, or from
-        ``owner`` (a component's name, or ``"monitor"`` for the Monitor and the Launcher's
-        actions). An owner in a child process reports its runs through its action traces."""
-        watchers = self._waits(event, timeout, owner)
-        if not watchers:
+        """The next run of ``event``'s actions to complete, at any owner or at ``owner`` (a
+        component's name, or ``"monitor"`` for the Monitor and the Launcher's actions), wherever
+        it runs. A task that calls it again for the same event and owner gets the run that
+        completed right after the one it got last, even one that completed between its two
+        calls, so a ``wait_for`` loop sees every run (up to
+        ``aiosugar._engine.waiters.BACKLOG`` behind; see ``runs()`` for a stream).
+        ``ValueError`` when no owner (or not ``owner``) watches ``event``; ``TimeoutError`` when
+        none completes within ``timeout`` seconds; ``EngineStoppedError`` when the system stops."""
+        known = (event, *self._bridged.get(event.id, ()))
+        if not any(found.watches(e) for found in self._owners(owner) for e in known):
             where = "any running owner" if owner is None else f"'{owner}'"
             raise ValueError(f"event '{event.name}' is not watched by {where}")
-        waits = {asyncio.ensure_future(wait) for wait in watchers}
-        try:
-            while True:
-                done, waits = await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
-                for wait in done:
-                    if not isinstance(wait.exception(), EngineStoppedError) or not waits:
-                        return wait.result()  # an owner that stopped: wait for the others
-        finally:
-            for wait in waits:
-                wait.cancel()
+        where = "" if owner is None else f" at '{owner}'"
+        return await self._runs.wait(event.id, owner, timeout,
+                                     lambda: f"event '{event.name}' did not run{where} within {timeout} s")
+
+    def runs(self) -> AsyncIterator[EventRun]:
+        """Every run any owner of the system completes from now on (the Monitor, components
+        here and in their own processes), each once, in the order each owner completed them;
+        the iterator ends when the system shuts down. Runs of a component process carry their
+        trigger's messages and their results as in the launcher's process (``owner`` and
+        ``seq`` are its engine's). An iterator more than 10,000 runs behind loses the oldest
+        (logged)."""
+        return self._runs.runs()
+
+    @property
+    def run_gaps(self) -> int:
+        """Run reports of component processes known lost on their way here (always logged)."""
+        return self._runs.gaps
 
     def request_shutdown(self) -> bool:
         """Ask for the system to shut down (what ``actions.shutdown()`` runs): ``bringup()``

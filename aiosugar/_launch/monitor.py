@@ -37,9 +37,13 @@ class Monitor(Owner, AsyncResource):
     runs (see ``ActionBinder``), applied to every action of the Monitor's engine."""
 
     def __init__(self, bridge: RosBridge, plan: RoutingPlan, namespace: str = "",
-                 rebind: Callable[[Action], Action] | None = None) -> None:
+                 rebind: Callable[[Action], Action] | None = None,
+                 on_run: Callable[[EventRun], None] | None = None) -> None:
+        """``on_run`` gets every run of the events whose actions the Monitor or the launcher run
+        (not the forwarding of a trigger to a component: that run is the component's)."""
         self.node = bridge.create_node(MONITOR_NODE, namespace)
-        self.engine = EventEngine(self.node, rebind=rebind)
+        self._on_run = on_run
+        self.engine = EventEngine(self.node, rebind=rebind, on_run=self._ran)
         #: the events whose actions the Monitor or the launcher run (a callable event whose only
         #: Monitor action is its bridge signal is not among them: its actions run in a component)
         self._runs_actions = {route.event.id for route in (*plan.monitor, *plan.launcher)}
@@ -56,6 +60,10 @@ class Monitor(Owner, AsyncResource):
         self.engine.add(route.event, Action(link.signal, name=f"bridge({route.topic})"))
         link.stats = self.engine.stats(route.event)  # the event's counters in the Monitor
         self.links.setdefault(route.component, []).append(link)
+
+    def _ran(self, run: EventRun) -> None:
+        if self._on_run is not None and run.event.id in self._runs_actions:
+            self._on_run(run)
 
     def watches(self, event: Event) -> bool:
         """True when the Monitor or the launcher run actions of ``event``."""

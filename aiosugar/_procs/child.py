@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import faulthandler
+import itertools
 import logging
 import os
 import select
@@ -174,8 +175,10 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
             node.state_listeners.append(lambda label: control.write(_control.line({"state": label})))
             component.health_status.add_heartbeat_listener(lambda: control.write(_control.BEAT))
             routed = {event.id for event, _ in process_spec.routed}
+            reports = itertools.count(1)
             component.run_listeners.append(
-                lambda run: control.write(traces.run_line(run)) if run.event.id in routed else None)
+                lambda run: control.write(traces.run_line(run, next(reports))) if run.event.id in routed
+                else None)
             control.write(_control.line({"state": component.lifecycle_state, "pid": os.getpid()}))
             running: set[asyncio.Task[None]] = set()
             reading = asyncio.ensure_future(_read_commands(commands, component, control, running, session))

@@ -19,6 +19,7 @@ launcher logs which topics were left out), then replaces each result or error wi
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from aiosugar._component import results
@@ -32,11 +33,13 @@ from aiosugar._procs.control import LINE_LIMIT, line
 log = logging.getLogger("aiosugar.launcher")
 
 
-def run_line(run: EventRun) -> bytes:
-    """The control line reporting ``run`` (at most ``LINE_LIMIT`` bytes)."""
+def run_line(run: EventRun, number: int) -> bytes:
+    """The control line reporting ``run``, the process's ``number``-th report (1, 2, ...: the
+    launcher counts a number skipped as a lost report), at most ``LINE_LIMIT`` bytes."""
     outcomes = [_outcome_fields(outcome) for outcome in run.outcomes]
     report: dict[str, Any] = {"event_id": run.event.id, "started": run.trigger.stamp, "outcomes": outcomes,
-                              "receptions": run.trigger.receptions}
+                              "receptions": run.trigger.receptions, "owner": run.owner, "seq": run.seq,
+                              "n": number}
     data = {topic: results.encode(msg) for topic, msg in run.trigger.data.items()}
     size = sum(len(fields.get("cdr", "")) for fields in data.values())
     encoded = line({"run": {**report, "data": data}}) if size <= LINE_LIMIT else b""
@@ -75,12 +78,20 @@ def _outcome_fields(outcome: ActionOutcome) -> dict[str, Any]:
 
 
 class RemoteRuns(Owner):
-    """The runs of the events watched by one component process, as its process reports them."""
+    """The runs of the events watched by one component process (and the processes that replace
+    it), as its process reports them, in the order it completed them."""
 
-    def __init__(self, events: dict[str, tuple[Event, int]]) -> None:
-        """``events``: event id (as the child knows it) → the recipe's event and its action count."""
+    def __init__(self, events: dict[str, tuple[Event, int]],
+                 sink: Callable[[EventRun], None] | None = None) -> None:
+        """``events``: event id (as the child knows it) → the recipe's event and its action
+        count; ``sink`` gets every run rebuilt (before any waiter)."""
         self._events = events
         self._waiters = RunWaiters()
+        self._sink = sink
+        #: the process whose reports are being read, and the number of its last report
+        self._reporter: tuple[int, int] = (0, 0)
+        #: reports known lost (a report number skipped)
+        self.gaps = 0
 
     def watches(self, event: Event) -> bool:
         """True when the process runs ``event`` (by the id the child knows it by)."""
@@ -96,12 +107,15 @@ class RemoteRuns(Owner):
     def close(self) -> None:
         self._waiters.fail_all(EngineStoppedError("the component process stopped"))
 
-    def feed(self, message: dict[str, Any]) -> None:
-        """A ``run`` message of the process (see ``run_line``); ``ValueError`` if malformed."""
+    def feed(self, message: dict[str, Any], pid: int = 0) -> None:
+        """A ``run`` message of process ``pid`` (see ``run_line``); ``ValueError`` if malformed.
+        A report number skipped is counted in ``gaps`` and logged."""
         try:
+            self._count(pid, int(message.get("n", 0)))
             known = self._events.get(str(message["event_id"]))
             if known is None:
                 return  # an event this launcher does not route
+            owner, seq = str(message.get("owner", "")), int(message.get("seq", 0))
             outcomes = [_outcome(fields) for fields in message["outcomes"]]
             started = float(message["started"])
             data = _data(known[0], message.get("data") or {})
@@ -113,7 +127,23 @@ class RemoteRuns(Owner):
             log.warning("event '%s': the messages of its trigger (%s) were left out of the run's report "
                         "(%s bytes, over the control channel's limit): run.data is empty", known[0].name,
                         ", ".join(map(str, left_out.get("topics", ()))), left_out.get("size"))
-        self._waiters.resolve(EventRun(Trigger(known[0], data, receptions, started), outcomes))
+        run = EventRun(Trigger(known[0], data, receptions, started), outcomes, owner, seq)
+        if self._sink is not None:
+            self._sink(run)
+        self._waiters.resolve(run)
+
+    def _count(self, pid: int, number: int) -> None:
+        """Check that report ``number`` of ``pid`` follows the last one (a new process starts
+        at 1)."""
+        if number <= 0:
+            return
+        last_pid, last = self._reporter
+        expected = last + 1 if pid == last_pid else 1
+        self._reporter = (pid, number)
+        if number > expected:
+            self.gaps += number - expected
+            log.error("run reports %d to %d of process %d were lost (%d lost in all)", expected,
+                      number - 1, pid, self.gaps)
 
 
 def _outcome(fields: dict[str, Any]) -> ActionOutcome:

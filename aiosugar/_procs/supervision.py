@@ -95,8 +95,9 @@ class ComponentProcesses:
                                 command_timeout=self._start_timeout, config=config, on_beat=self._beat,
                                 on_run=self._run)
 
-    def on_runs(self, name: str, sink: Callable[[dict[str, Any]], None]) -> None:
-        """Hand the run reports of ``name``'s processes (current and respawned) to ``sink``."""
+    def on_runs(self, name: str, sink: Callable[[dict[str, Any], int], None]) -> None:
+        """Hand the run reports of ``name``'s processes (current and respawned) to ``sink``, with
+        the pid of the process that sent each."""
         self._run_sinks[name] = sink
 
     def _current(self, process: ComponentProcess) -> bool:
@@ -116,7 +117,7 @@ class ComponentProcesses:
     def _run(self, process: ComponentProcess, report: dict[str, Any]) -> None:
         sink = self._run_sinks.get(process.name)
         if sink is not None and self._current(process):
-            sink(report)
+            sink(report, process.pid or 0)
 
     @property
     def respawns(self) -> bool:
