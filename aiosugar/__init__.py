@@ -22,6 +22,8 @@ if TYPE_CHECKING:  # for type checkers: the same names as _EXPORTS (a test check
     from aiosugar._component.decorators import component_fallback as component_fallback
     from aiosugar._component.fallbacks import ComponentFallbacks as ComponentFallbacks
     from aiosugar._component.fallbacks import Fallback as Fallback
+    from aiosugar._component.introspection import ComponentHealth as ComponentHealth
+    from aiosugar._component.introspection import ComponentSnapshot as ComponentSnapshot
     from aiosugar._core.logs import configure_logging as configure_logging
     from aiosugar._core.signals import run as run
     from aiosugar._engine.action import Action as Action
@@ -58,6 +60,8 @@ _EXPORTS = {
     "BringupError": ".errors",
     "Bridge": ".ros",
     "ComponentConfig": "._component.config",
+    "ComponentHealth": "._component.introspection",
+    "ComponentSnapshot": "._component.introspection",
     "ComponentStateError": ".errors",
     "ConfigError": ".errors",
     "ComponentFallbacks": "._component.fallbacks",

@@ -22,14 +22,15 @@ import contextlib
 import functools
 import logging
 import re
+import time
 from collections.abc import AsyncIterator, Callable, Iterable
 from typing import Any
 
 import anyio
 import attrs
-from aiosugar_interfaces.srv import ExecuteMethod
+from aiosugar_interfaces.srv import Describe, ExecuteMethod
 
-from aiosugar._component import declared, execute_method, results
+from aiosugar._component import declared, execute_method, introspection, results
 from aiosugar._component.config import ComponentConfig
 from aiosugar._component.decorators import check_exposed, component_action
 from aiosugar._component.fallbacks import ComponentFallbacks, FallbackRunner, FallbacksState
@@ -43,6 +44,7 @@ from aiosugar._core.log import bounded
 from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
+from aiosugar._engine.introspection import reply as introspection_reply
 from aiosugar._engine.outcomes import ActionOutcome, EventRun, Trigger
 from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import Topic
@@ -99,10 +101,12 @@ class BaseComponent(Owner):
         declared.note_assignment(self, name)
         super().__setattr__(name, value)
 
-    def _runs_elsewhere(self, elsewhere: bool) -> None:
+    def _runs_elsewhere(self, elsewhere: bool, state: Callable[[], str] | None = None) -> None:
         """While a launcher runs this component in a process of its own, this object is its
-        declaration only: a public attribute set on it is refused (``declared.refuse_elsewhere``)."""
+        declaration only: a public attribute set on it is refused (``declared.refuse_elsewhere``),
+        and its ``lifecycle_state`` is ``state()``, the state its process last reported."""
         declared.mark_elsewhere(self, elsewhere)
+        self._state_elsewhere = state if elsewhere else None
 
     def __reduce__(self) -> tuple[Any, ...]:
         """A component travels to its process as its class, its constructor arguments, its
@@ -138,6 +142,9 @@ class BaseComponent(Owner):
                  main_srv_type: Any = None) -> None:
         check_node_name(component_name)
         self.node: Any = None
+        #: while it runs in a process of its own: its process's lifecycle state (``_runs_elsewhere``)
+        self._state_elsewhere: Callable[[], str] | None = None
+        self._attached_at: float | None = None
         self._fallback_runner: FallbackRunner | None = None
         self.fallbacks = fallbacks
         self.main_srv_type = None if main_srv_type is None else resolve_type(main_srv_type, "srv")
@@ -202,6 +209,8 @@ class BaseComponent(Owner):
         self.node = bridge.create_lifecycle_node(self.node_name, namespace, hooks=self)
         self._health = StatusPublisher(self.node, self.health_status, self.config.status_rate)
         self.node.serve(ExecuteMethod, f"{self.node_name}/execute_method", self._execute_method)
+        self.node.serve(Describe, f"{self.node_name}/describe", self._describe)
+        self._attached_at = time.monotonic()
         self._parameters = ConfigParameters(self, self.node)
         if self._fallbacks is not None:
             self._fallback_runner = FallbackRunner(
@@ -225,6 +234,7 @@ class BaseComponent(Owner):
             self._health.close()
         self.node.close()
         self.node = self._health = self._parameters = None
+        self._attached_at = None
         self._runs.fail_all(EngineStoppedError(f"component '{self.node_name}' was shut down"))
         self._runs = RunWaiters()
 
@@ -265,13 +275,25 @@ class BaseComponent(Owner):
         return self._fallback_runner.state
 
     @property
+    def attached_at(self) -> float | None:
+        """When it was attached (``time.monotonic()``), None while it is not."""
+        return self._attached_at
+
+    @property
     def engine(self) -> EventEngine | None:
         """The engine of its events while active (None otherwise)."""
         return self._engine
 
     @property
     def lifecycle_state(self) -> str:
-        """``unconfigured``, ``inactive``, ``active``, ``finalized``, a transition, or ``detached``."""
+        """``unconfigured``, ``inactive``, ``active``, ``finalized``, a transition, or ``detached``.
+        While a launcher runs the component in a process of its own, this object (its declaration,
+        in the launcher's process) answers with the state that process last reported over its
+        control pipe (current: it reports every transition), ``spawning`` before it attached and
+        ``exited`` once it ended (a respawn's process then answers in its turn)."""
+        elsewhere = self.__dict__.get("_state_elsewhere")
+        if elsewhere is not None:
+            return elsewhere()
         return "detached" if self.node is None else self.node.state.label
 
     # -- lifecycle hooks (called by the lifecycle node, on the loop) -------------------------
@@ -687,6 +709,11 @@ class BaseComponent(Owner):
 
     async def _execute_method(self, request: ExecuteMethod.Request) -> ExecuteMethod.Response:
         return await execute_method.answer(self, request)
+
+    async def _describe(self, request: Describe.Request) -> Describe.Response:
+        """``<name>/describe``: read only (``aiosugar._engine.introspection``)."""
+        return introspection_reply(request, functools.partial(introspection.describe, self),
+                                   f"component '{self.node_name}'")
 
 
 #: what ``__reduce__`` sends in its own entries, not as changed attributes

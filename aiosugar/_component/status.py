@@ -11,6 +11,7 @@ Each setter replaces the previous state: the sources of a failure are cleared on
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -41,6 +42,8 @@ class Status:
         if on_change is not None:
             self.add_listener(on_change)
         self.msg = ComponentStatus(status=ComponentStatus.STATUS_HEALTHY, msg=_MESSAGES[0])
+        #: when the last heartbeat was (``time.monotonic()``), None before the first
+        self.last_beat: float | None = None
 
     def add_heartbeat_listener(self, listener: Callable[[], None]) -> None:
         """Call ``listener()`` at every heartbeat of the component's publisher, on the loop (a
@@ -49,6 +52,7 @@ class Status:
 
     def heartbeat(self) -> None:
         """One heartbeat (the ``StatusPublisher`` calls it on its timer, on the loop)."""
+        self.last_beat = time.monotonic()
         for listener in self._beat_listeners:
             try:
                 listener()

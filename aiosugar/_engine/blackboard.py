@@ -48,5 +48,10 @@ class Blackboard:
             return None
         return entry
 
+    def peek(self, key: str) -> Entry | None:
+        """The latest entry of ``key`` as it stands, expired or not: nothing is dropped (what
+        introspection reads)."""
+        return self._entries.get(key)
+
     def __len__(self) -> int:
         return len(self._entries)

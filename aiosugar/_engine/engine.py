@@ -17,6 +17,7 @@ event's actions is in ``runner``, the blackboard in ``blackboard``, the outcomes
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import functools
 import json
 import logging
@@ -552,6 +553,42 @@ class EventEngine(Owner, AsyncResource):
 
     def stats(self, event: Event) -> EventStats:
         return self._watches[event.id].stats
+
+    def describe_events(self) -> list[dict[str, Any]]:
+        """Every watched event as plain data (JSON-ready), in the order they were added: id, name,
+        trigger kind, blackboard keys of its topics, busy policy, whether it can fire now
+        (``armed``), its counters, and per topic its blackboard entry's ``state``: ``fresh``
+        (within the event's TTL and not fired on yet), ``processed`` (within the TTL, already
+        fired on), ``expired`` (older than the TTL) or ``empty`` (nothing received, or dropped
+        once expired), with its ``age`` in seconds. Read only: nothing is evaluated, dropped or
+        counted by reading it."""
+        now = self._clock()
+        events = []
+        for watch in self._watches.values():
+            event = watch.event
+            entries = []
+            for name, key in watch.keys.items():
+                entry = self._board.peek(key)
+                ttl = watch.ttl[name]
+                age = None if entry is None else max(0.0, now - entry.stamp)
+                if entry is None or age is None:
+                    state = "empty"
+                elif age > ttl:
+                    state = "expired"
+                elif watch.processed.get(key) == entry.reception:
+                    state = "processed"
+                else:
+                    state = "fresh"
+                entries.append({"topic": key, "type": self._topics[key].msg_type, "state": state,
+                                "age": age, "ttl": ttl})
+            runner = watch.runner
+            events.append({"id": event.id, "name": event.name, "kind": event.kind,
+                           "topics": list(dict.fromkeys(watch.keys.values())), "busy": event.busy,
+                           "queue_size": event.queue_size, "on_change": event.on_change,
+                           "handle_once": event.handle_once,
+                           "armed": runner is not None and not runner.inert,
+                           "stats": dataclasses.asdict(watch.stats), "entries": entries})
+        return events
 
     def _trace_msg(self, outcome: ActionOutcome, trigger: Trigger | None) -> Any:
         from aiosugar_interfaces.msg import ActionTrace

@@ -18,14 +18,17 @@ import asyncio
 import functools
 import logging
 import os
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, Sequence
+import time
+import types
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, Mapping, Sequence
 from typing import Any
 
-from aiosugar_interfaces.srv import ExecuteMethod
+from aiosugar_interfaces.srv import Describe, ExecuteMethod
 
-from aiosugar._component import declared, execute_method, results
+from aiosugar._component import declared, execute_method, introspection, results
 from aiosugar._component.component import BaseComponent
 from aiosugar._component.decorators import check_exposed
+from aiosugar._component.introspection import ComponentSnapshot
 from aiosugar._component.system_actions import ComponentMethodAction, ShutdownAction
 from aiosugar._core.checks import is_positive_finite
 from aiosugar._core.exceptions import BringupError, NameConflictError, ProcessExitedError
@@ -35,10 +38,11 @@ from aiosugar._core.resources import AsyncResource
 from aiosugar._core.signals import run
 from aiosugar._engine.action import Action
 from aiosugar._engine.events import Event
+from aiosugar._engine.introspection import reply as introspection_reply
 from aiosugar._engine.outcomes import EventRun
 from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import resolve_name
-from aiosugar._launch.inspection import Declaration
+from aiosugar._launch.inspection import Declaration, system_view
 from aiosugar._launch.monitor import Monitor, bridge_event
 from aiosugar._launch.routing import MONITOR_NODE, RoutingPlan, component_of, lifecycle_target, route
 from aiosugar._launch.runs import SystemRuns
@@ -119,6 +123,9 @@ class Launcher(AsyncResource):
         self._bridged: dict[str, list[Event]] = {}
         #: set by the ``shutdown`` action; ``bringup()`` returns when it is
         self.shutdown_requested = asyncio.Event()
+        #: the static part of ``describe_system`` (the routing view), made once at the start
+        self._routing_view: dict[str, Any] = {}
+        self._started_at = 0.0
 
     @property
     def namespace(self) -> str:
@@ -255,7 +262,7 @@ class Launcher(AsyncResource):
         specs = {name: spec.encode(process_spec) for name, process_spec in self._specs.items()}
         self._encoded = specs
         for component in in_child:  # from now on its declaration: what is set on it is refused
-            component._runs_elsewhere(True)
+            component._runs_elsewhere(True, functools.partial(self._process_state, component.node_name))
         modules = {type(component).__module__ for component in in_child} - {"__main__"}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
@@ -282,6 +289,9 @@ class Launcher(AsyncResource):
             await self._check_names(bridge, discovering_since)
             self._monitor = Monitor(bridge, plan, self.namespace, rebind=self._bound_here,
                                     on_run=functools.partial(self._runs.ran, MONITOR_NODE))
+            self._routing_view = system_view(self._declaration(), plan)
+            self._started_at = time.monotonic()
+            self._monitor.node.serve(Describe, f"{MONITOR_NODE}/describe_system", self._describe_system)
             self._watch_remote_runs(routed)
             self._processes.supervise(self._monitor.node, self.namespace)
             attaching = [(name, self._processes.spawn_first(name)) for name in self._processes]
@@ -325,6 +335,52 @@ class Launcher(AsyncResource):
             for _, task in tasks:
                 task.cancel()
             await asyncio.gather(*(task for _, task in tasks), return_exceptions=True)
+
+    def _process_state(self, name: str) -> str:
+        """The lifecycle state ``name``'s current process last reported (``detached`` when the
+        launcher runs none of it)."""
+        process = self._processes.get(name)
+        return "detached" if process is None else process.lifecycle_state
+
+    @property
+    def components(self) -> Mapping[str, ComponentSnapshot]:
+        """Every declared component by name, as it stands now, wherever it runs: a new mapping
+        of ``ComponentSnapshot`` (frozen) at every read, in declaration order; readable whether
+        the launcher runs or not (``detached`` when not). Reading it changes nothing."""
+        return types.MappingProxyType({c.node_name: self._snapshot(c) for c in self._components})
+
+    def _snapshot(self, component: BaseComponent) -> ComponentSnapshot:
+        name = component.node_name
+        if name not in self._in_child:
+            return introspection.snapshot_here(component, os.getpid())
+        process = self._processes.get(name)
+        if process is None:
+            return introspection.snapshot_from_report(name, "detached", None, None, None, None,
+                                                      restarts=0, budget=None, respawns=0)
+        running = process.returncode is None
+        return introspection.snapshot_from_report(
+            name, process.lifecycle_state, process.pid if running else None, process.report,
+            process.last_beat, process.attached_at if running else None,
+            restarts=self._processes.attempts(name), budget=self._processes.budget,
+            respawns=self._processes.respawned.get(name, 0))
+
+    def describe_system(self) -> dict[str, Any]:
+        """The ``<monitor node>/describe_system`` document (schema version 1, without
+        ``version``): the launcher (pid, namespace, uptime), every component's snapshot
+        (``components``, as ``ComponentSnapshot.to_dict``) and the static routing view
+        (``aiosugar inspect --json``'s document: events, actions, bridge topics, flows).
+        ``RuntimeError`` when the launcher is not running."""
+        if self._monitor is None:
+            raise RuntimeError("the launcher is not running")
+        return {"kind": "system",
+                "launcher": {"pid": os.getpid(), "namespace": self.namespace,
+                             "monitor": self._monitor.node.fully_qualified_name, "executor": self.executor,
+                             "uptime": time.monotonic() - self._started_at, "run_gaps": self.run_gaps},
+                "components": [snapshot.to_dict() for snapshot in self.components.values()],
+                "routing": self._routing_view}
+
+    async def _describe_system(self, request: Describe.Request) -> Describe.Response:
+        return introspection_reply(request, self.describe_system, f"the launcher of '{self.namespace}'")
 
     def _state_of(self, name: str) -> str:
         host = self._processes.get(name) or next(c for c in self._components if c.node_name == name)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
+from aiosugar_interfaces.srv import Describe
 from std_msgs.msg import UInt64
 
 from aiosugar._component.relay import BRIDGE_BACKLOG, BRIDGE_MATCH_TIMEOUT_S, BRIDGE_QOS, BridgeLink
@@ -11,6 +13,7 @@ from aiosugar._core.resources import AsyncResource
 from aiosugar._engine.action import Action
 from aiosugar._engine.engine import EventEngine
 from aiosugar._engine.events import Event
+from aiosugar._engine.introspection import reply
 from aiosugar._engine.outcomes import EventRun
 from aiosugar._engine.owner import Owner
 from aiosugar._engine.topics import Topic
@@ -53,6 +56,20 @@ class Monitor(Owner, AsyncResource):
             self.engine.add(route.event, list(route.actions))
         for bridge_route in plan.bridges:
             self._forward(bridge_route)
+        self.node.serve(Describe, f"{MONITOR_NODE}/describe", self._describe)
+
+    def describe(self) -> dict[str, Any]:
+        """The ``monitor/describe`` document (schema version 1, without ``version``): its events
+        (what ``EventEngine.describe_events`` gives) and its bridge links to components."""
+        return {"kind": "monitor", "owner": MONITOR_NODE, "node": self.node.fully_qualified_name,
+                "lifecycle_state": None, "health": None, "events": self.engine.describe_events(),
+                "bridges": [{"component": link.component, "topic": link.topic, "state": link.state,
+                             "pending": link.pending}
+                            for links in self.links.values() for link in links],
+                "fallbacks": None, "config": None}
+
+    async def _describe(self, request: Describe.Request) -> Describe.Response:
+        return reply(request, self.describe, "the Monitor")
 
     def _forward(self, route: BridgeRoute) -> None:
         """The Monitor's action for a bridge: hand each trigger to the route's ``BridgeLink``."""

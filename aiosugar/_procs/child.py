@@ -38,7 +38,7 @@ import threading
 import time
 from typing import Any
 
-from aiosugar._component import execute_method
+from aiosugar._component import execute_method, introspection
 from aiosugar._core.log import LOG_LEVELS
 from aiosugar._core.logs import configure_process_logging
 from aiosugar._procs import control as _control
@@ -173,7 +173,7 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
             if process_spec.log_level:
                 node.set_log_level(process_spec.log_level)
             node.state_listeners.append(lambda label: control.write(_control.line({"state": label})))
-            component.health_status.add_heartbeat_listener(lambda: control.write(_control.BEAT))
+            component.health_status.add_heartbeat_listener(lambda: control.write(_beat_line(component)))
             routed = {event.id for event, _ in process_spec.routed}
             reports = itertools.count(1)
             component.run_listeners.append(
@@ -197,6 +197,17 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
             await component.aclose()
     control.close()
     return exit_code
+
+
+def _beat_line(component: Any) -> bytes:
+    """The heartbeat line with the component's report; the bare heartbeat when the report cannot
+    be made (logged): a report must never cost the process its liveness."""
+    try:
+        encoded = _control.line({"beat": introspection.report(component)})
+    except Exception:
+        log.exception("the heartbeat report could not be made; a bare heartbeat is sent")
+        return _control.BEAT
+    return encoded if len(encoded) <= _control.LINE_LIMIT else _control.BEAT
 
 
 def _report_config(component: Any, control: asyncio.WriteTransport) -> None:

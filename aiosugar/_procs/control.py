@@ -8,8 +8,10 @@ control pipe): ``{"state": label}`` after attaching and after every lifecycle tr
 ``{"config": state}`` after every accepted configuration change (``spec.config_state``: what a
 respawn restores), ``{"reply": n, "result": ...}`` or ``{"reply": n, "error": "..."}`` per
 command (an ``execute``'s result is ``execute_method.reply``'s: the method's result encoded by
-``aiosugar._component.results``, its refusal, or what it raised, by type name), ``{"beat": 1}``
-at every status heartbeat, and ``{"run": {...}}`` per completed run of a routed event (see
+``aiosugar._component.results``, its refusal, or what it raised, by type name), ``{"beat":
+{...}}`` at every status heartbeat (its health, fallbacks and event counters:
+``aiosugar._component.introspection.report``; ``{"beat": 1}`` is a heartbeat without a report),
+and ``{"run": {...}}`` per completed run of a routed event (see
 ``aiosugar._procs.remote_runs``).
 
 Both pipes are private to the process instance the launcher spawned: liveness, ``execute`` and

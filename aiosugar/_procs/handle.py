@@ -20,6 +20,7 @@ import logging
 import os
 import signal
 import sys
+import time
 from collections.abc import Awaitable, Callable
 from typing import Any, TextIO
 
@@ -108,6 +109,13 @@ class ComponentProcess:
         self.returncode: int | None = None
         #: lines of its output the launcher's output could not take (counted when its output ends)
         self.output_dropped = 0
+        #: the report of its last heartbeat (``aiosugar._component.introspection.report``: its
+        #: health, fallbacks and event counters), None before the first
+        self.report: dict[str, Any] | None = None
+        #: when its last heartbeat arrived here (``time.monotonic()``), None before the first
+        self.last_beat: float | None = None
+        #: when its component was attached (``time.monotonic()``), None before
+        self.attached_at: float | None = None
 
     @property
     def pid(self) -> int | None:
@@ -272,6 +280,10 @@ class ComponentProcess:
                 log.error("component '%s': unreadable control line %r: %s", self.name, raw[:200], exc)
                 continue
             if "beat" in message or "run" in message:
+                if "beat" in message:
+                    self.last_beat = time.monotonic()
+                    if isinstance(message["beat"], dict):
+                        self.report = message["beat"]
                 try:
                     if "beat" in message and self._on_beat is not None:
                         self._on_beat(self)
@@ -283,6 +295,8 @@ class ComponentProcess:
                 self._state = str(message["state"])
                 if self._state in _PRIMARY_STATES:
                     self.last_state = self._state
+                if self.attached_at is None:
+                    self.attached_at = time.monotonic()
                 self._attached.set()
             elif "config" in message:
                 self.config = str(message["config"])

@@ -78,6 +78,8 @@ class ComponentProcesses:
         self._run_sinks: dict[str, Callable[[dict[str, Any]], None]] = {}
         #: heartbeats and run reports that came from a replaced process, ignored
         self.stale_reports = 0
+        #: per name, the respawns that came back
+        self.respawned: dict[str, int] = {}
         #: kills, reaps and port snapshots under way (awaited on close)
         self._background: set[asyncio.Task[None]] = set()
         #: shared-memory files the processes used that were still there when they ended (the
@@ -203,6 +205,11 @@ class ComponentProcesses:
         """Respawns of ``name`` in a row (0 without a respawn policy)."""
         return 0 if self._respawner is None else self._respawner.attempts(name)
 
+    @property
+    def budget(self) -> int | None:
+        """The respawns in a row a process gets (``max_retries``); None without a respawn policy."""
+        return None if self._policy is None else self._policy.max_retries
+
     def _exited(self, process: ComponentProcess) -> None:
         if self._liveness is not None:
             self._liveness.unwatch(process.name)
@@ -268,6 +275,7 @@ class ComponentProcesses:
             log.debug("component '%s' died while being respawned", name)
             return
         log.info("component '%s' respawned (pid %s), %s", name, new.pid, new.lifecycle_state)
+        self.respawned[name] = self.respawned.get(name, 0) + 1
         comeback = self._comebacks.pop(name, None)
         if comeback is not None and not comeback.done():
             comeback.set_result(None)
