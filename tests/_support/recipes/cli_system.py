@@ -3,20 +3,24 @@
 ``limits``), ``@component_action`` methods and a 20 Hz publisher (``counter`` on
 ``/cli/count``, std_msgs/Int32; ``worker`` on ``/cli/level``, std_msgs/Float32). ``worker``
 also subscribes to ``/cli/command`` (std_msgs/String) and ``last_command()`` returns the last
-one received. Prints ``ready`` once both are active; runs until stopped (SIGINT/SIGTERM).
+one received. ``worker`` watches the event ``counting`` (``/cli/count`` above 0, evaluated in its
+process) and runs ``add(1, 2)`` on each trigger (busy: drop). Prints ``ready`` once both are
+active; runs until stopped (SIGINT/SIGTERM).
 
-``python cli_system.py``.
+``python cli_system.py [NAMESPACE]`` (``cli`` by default: a second system in the same domain
+takes another one).
 """
 
 from __future__ import annotations
 
 import asyncio
+import sys
 
 import attrs
 from std_msgs.msg import Float32, Int32, String
 
 import aiosugar
-from aiosugar import BaseComponent, ComponentConfig, Launcher, component_action
+from aiosugar import Action, BaseComponent, ComponentConfig, Event, Launcher, Topic, component_action
 
 
 @attrs.define(kw_only=True)
@@ -79,9 +83,12 @@ class Counter(BaseComponent):
         return self.commands[-1] if self.commands else None
 
 
-launcher = Launcher(namespace="cli")
+launcher = Launcher(namespace=sys.argv[1] if len(sys.argv) > 1 and __name__ == "__main__" else "cli")
 launcher.add_pkg([Counter("counter", "count", Int32)])
-launcher.add_pkg([Counter("worker", "level", Float32)], multiprocessing=True)
+worker = Counter("worker", "level", Float32)
+counting = Event(Topic("count", "Int32").msg.data > 0, name="counting")
+launcher.add_pkg([worker], multiprocessing=True,
+                 events_actions={counting: Action(worker.add, args=(1, 2))})
 
 
 async def main() -> None:
