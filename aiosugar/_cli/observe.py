@@ -2,10 +2,11 @@
 describe services (``aiosugar_interfaces/srv/Describe``; nothing they answer changes state).
 
 - ``ps`` finds every launcher by its ``<namespace>/monitor/describe_system`` service in the ROS
-  graph, asks each (concurrently) and lists the launchers and their components: lifecycle state,
-  placement, pid, health, respawns used of the budget, uptime. A system found but not answering
-  within the deadline is listed with its error and the command exits 1; none found is an empty
-  listing (exit 0).
+  graph, asks each as soon as it shows (concurrently) and lists the launchers and their
+  components: lifecycle state, placement, pid, health, respawns used of the budget, uptime. A
+  system found but not answering within the deadline (``--timeout`` less ``_MARGIN_S``) is
+  listed with its error and the command exits 1; none found is an empty listing (exit 0).
+  ``--wait`` makes it listen to the graph at least that long (``systems_of`` says why).
 - ``events OWNER`` asks ``<owner>/describe`` (a component, or ``monitor``) and lists its events
   with their counters and, per event, its blackboard entries with their state (``fresh``,
   ``processed``, ``expired``, ``empty``). An owner not in the graph is a usage error (exit 2)
@@ -20,11 +21,12 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from aiosugar._cli.app import EXIT_FAILURE, CliError, JsonOption, app
+from aiosugar._cli.app import EXIT_FAILURE, EXIT_USAGE, CliError, JsonOption, app
 from aiosugar._cli.live import DEFAULT_TIMEOUT_S, NamespaceOption, TimeoutOption, check_timeout
 from aiosugar._cli.output import console, print_json
 
@@ -42,19 +44,29 @@ PS_SETTLE_S = 0.3
 PS_DISCOVERY_S = 3.0
 #: seconds the first request waits for its answer before it is sent again
 _ATTEMPT_S = 0.25
+#: seconds of ``--timeout`` kept for printing after the slowest system's answer (at most a quarter)
+_MARGIN_S = 0.5
 
 
 @app.command("ps")
-def ps_command(json_output: JsonOption = False, timeout: TimeoutOption = DEFAULT_TIMEOUT_S) -> None:
+def ps_command(
+    json_output: JsonOption = False,
+    wait: Annotated[float, typer.Option(
+        "--wait", help="Seconds to listen to the ROS graph at least before listing (a system whose "
+                       "discovery is slow is then not missed).")] = 0.0,
+    timeout: TimeoutOption = DEFAULT_TIMEOUT_S,
+) -> None:
     """List the aiosugar systems running in this ROS domain: launchers, components, state, pid,
     health, restarts, uptime."""
     from aiosugar._cli import live
 
     check_timeout(timeout)
+    if not math.isfinite(wait) or wait < 0 or wait >= timeout:
+        raise CliError(f"--wait must be a number of seconds from 0 to less than --timeout ({timeout:g}), "
+                       f"not {wait:g}", EXIT_USAGE)
 
     async def work(node: RosNode) -> list[dict[str, Any]]:
-        services = await find_systems(node)
-        return list(await asyncio.gather(*(_system(node, service) for service in services)))
+        return await systems_of(node, timeout - min(_MARGIN_S, timeout / 4), wait)
 
     systems = live.run(work, timeout, "ps")
     if json_output:
@@ -95,22 +107,34 @@ def system_services(node: RosNode) -> list[str]:
                   if name.endswith(f"/{SYSTEM_SERVICE}") and DESCRIBE_TYPE in types)
 
 
-async def find_systems(node: RosNode) -> list[str]:
-    """The ``describe_system`` services once the graph shows at least one and has not changed for
-    ``PS_SETTLE_S`` s; none after ``PS_DISCOVERY_S`` s without one. The graph has no change event
-    to wait on: it is read every 20 ms (the command's deadline bounds it)."""
+async def systems_of(node: RosNode, budget: float, wait: float = 0.0) -> list[dict[str, Any]]:
+    """Every system's ``describe_system`` document (``_system``), sorted by service. Each
+    service is asked as soon as the graph shows it; the listing is complete once ``wait`` s have
+    passed, the graph has shown at least one and no new one for ``PS_SETTLE_S`` s (none after
+    ``PS_DISCOVERY_S`` s, or ``wait``: empty), and every system asked has answered or spent
+    ``budget`` s (its ``error`` then says so). Not guaranteed: a system whose discovery takes
+    longer than that (a lost discovery reply is repeated after the participants' announcement
+    period, 0.5 s with aiosugar's fast-discovery profile) is not listed; ``wait`` bounds that.
+    The graph has no change event to wait on: it is read every 20 ms."""
     loop = asyncio.get_running_loop()
     start = loop.time()
-    last, since = system_services(node), start
-    while True:
-        await asyncio.sleep(0.02)
-        now, current = loop.time(), system_services(node)
-        if current != last:
-            last, since = current, now
-        elif current and now - since >= PS_SETTLE_S:
-            return current
-        elif not current and now - start >= PS_DISCOVERY_S:
-            return []
+    asked: dict[str, asyncio.Task[dict[str, Any]]] = {}
+    changed = start
+    try:
+        while True:
+            now = loop.time()
+            for service in system_services(node):
+                if service not in asked:
+                    asked[service] = asyncio.ensure_future(_system(node, service, start + budget - now))
+                    changed = now
+            if now - start >= wait and ((asked and now - changed >= PS_SETTLE_S)
+                                        or (not asked and now - start >= PS_DISCOVERY_S)):
+                break
+            await asyncio.sleep(0.02)
+        return [await asked[service] for service in sorted(asked)]
+    finally:
+        for task in asked.values():
+            task.cancel()
 
 
 async def describe(node: RosNode, service: str) -> dict[str, Any]:
@@ -137,10 +161,14 @@ async def describe(node: RosNode, service: str) -> dict[str, Any]:
     return doc
 
 
-async def _system(node: RosNode, service: str) -> dict[str, Any]:
-    """One system's ``describe_system`` document with its ``service``, or its ``error``."""
+async def _system(node: RosNode, service: str, budget: float) -> dict[str, Any]:
+    """One system's ``describe_system`` document with its ``service``, or its ``error`` (one
+    that does not answer within ``budget`` s, for one)."""
     try:
-        doc = await describe(node, service)
+        async with asyncio.timeout(max(budget, 0.0)):
+            doc = await describe(node, service)
+    except TimeoutError:
+        return {"service": service, "error": f"{service}: no answer within {budget:.1f} s"}
     except CliError as error:
         return {"service": service, "error": error.message}
     except Exception as error:  # a server gone with the request (ServerLostError), for one

@@ -40,7 +40,7 @@ def systems() -> Iterator[tuple[System, System]]:
 
 
 def test_ps_lists_every_system_of_the_domain(systems: tuple[System, System]) -> None:
-    found = ok_json("ps")["systems"]
+    found = ok_json("ps", "--wait", "2")["systems"]  # a discovery reply lost costs 0.5 s
     by_namespace = {system["launcher"]["namespace"]: system for system in found}
     assert {"/cli", "/obs2"} <= set(by_namespace), found
     for namespace, recipe in zip(("/cli", "/obs2"), systems, strict=True):
@@ -58,7 +58,7 @@ def test_ps_lists_every_system_of_the_domain(systems: tuple[System, System]) -> 
             assert component["restarts"] == 0 and component["restart_budget"] is None
             assert component["uptime"] > 0
         assert [e["name"] for e in system["routing"]["events"]] == ["counting"]
-    table = ok("ps")
+    table = ok("ps", "--wait", "2")
     assert "/cli/monitor/describe_system" in table and "/obs2/monitor/describe_system" in table
     assert "worker" in table and "active" in table and "healthy" in table
 
@@ -92,5 +92,7 @@ def test_events_and_ps_bad_input(systems: tuple[System, System]) -> None:
     assert "ambiguous" in line and "/cli/worker" in line and "/obs2/worker" in line
     assert refused(2, "ps", "--timeout", "-1") == (
         "aiosugar: --timeout must be a positive number of seconds, not -1")
+    assert refused(2, "ps", "--wait", "-1") == (
+        "aiosugar: --wait must be a number of seconds from 0 to less than --timeout (10), not -1")
     done = cli("events", "/nowhere/at_all", "--timeout", "5")
     assert done.returncode == 2 and "unknown owner '/nowhere/at_all'" in done.stderr
