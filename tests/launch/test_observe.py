@@ -4,6 +4,7 @@ launcher's process) and the describe services (``<name>/describe``, ``monitor/de
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
@@ -102,6 +103,13 @@ async def test_component_state_and_describe_services_in_both_placements(multipro
         assert component["mode"] == snapshot.mode and component["pid"] == snapshot.pid
         assert view["routing"]["events"][0]["name"] == "low"
 
+        before = json.loads((await _describe(launcher, f"/{NS}/worker/describe")).json)["events"]
+        services = [f"/{NS}/worker/describe"] * 30 + [f"/{NS}/monitor/describe_system"] * 10
+        many = await asyncio.gather(*(_describe(launcher, service) for service in services))
+        assert all(answer.success for answer in many)
+        after = json.loads((await _describe(launcher, f"/{NS}/worker/describe")).json)["events"]
+        assert [e["stats"] for e in after] == [e["stats"] for e in before]  # reading changes nothing
+        assert [[entry["state"] for entry in e["entries"]] for e in after] == [["processed"]]
         for bad in (2, 7, 2**32 - 1):
             refused = await _describe(launcher, f"/{NS}/worker/describe", bad)
             assert not refused.success and refused.json == ""
