@@ -135,13 +135,19 @@ class _Ticker:
         return running
 
 
+#: the topic on which every engine with a node (and tracing on) publishes each completed run as an
+#: ``aiosugar_interfaces/msg/RunTrace``, while something subscribes to it (``aiosugar trace``)
+RUNS_TOPIC = "/aiosugar/runs"
+
+
 class EventEngine(Owner, AsyncResource):
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
-    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` (``trace=False``
-    saves that CPU on high-rate events); without one, feed messages yourself with
-    ``feed(topic, msg)``. Topic names resolve in the node's namespace
+    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` and, while
+    something subscribes to it, an ``aiosugar_interfaces/msg/RunTrace`` per completed run on
+    ``RUNS_TOPIC`` (``trace=False`` saves that CPU on high-rate events); without one, feed
+    messages yourself with ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` (``aclose``) cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
@@ -203,6 +209,7 @@ class EventEngine(Owner, AsyncResource):
         #: every action added or executed runs as this binds it (see ``ActionBinder``)
         self._bind = ActionBinder(node, rebind)
         self._trace: Any = None
+        self._run_trace: Any = None
 
     # -- declaration -------------------------------------------------------------------------
 
@@ -275,6 +282,10 @@ class EventEngine(Owner, AsyncResource):
                     from aiosugar_interfaces.msg import ActionTrace
 
                     self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)
+                if self._tracing and self._run_trace is None:
+                    from aiosugar_interfaces.msg import RunTrace
+
+                    self._run_trace = self.node.publisher(RUNS_TOPIC, RunTrace, 100)
                 for key in self._topics:
                     self._subscribe(key)
                 for watch in self._watches.values():
@@ -529,6 +540,12 @@ class EventEngine(Owner, AsyncResource):
         self._waiters.resolve(run)
         if self._on_run is not None:
             self._on_run(run)
+        if self._run_trace is not None and self._run_trace.get_subscription_count():
+            try:
+                self._run_trace.publish(self._run_msg(run))
+            except Exception as exc:  # a trace must never stop the engine
+                _limited.log(logging.ERROR, f"run-trace:{self.owner}",
+                             "%s: publishing the run trace failed: %r", self.owner, exc, exc_info=exc)
 
     def runs(self) -> AsyncIterator[EventRun]:
         """Every completed run from now on, in completion order; ends when the engine stops.
@@ -552,6 +569,13 @@ class EventEngine(Owner, AsyncResource):
 
     def stats(self, event: Event) -> EventStats:
         return self._watches[event.id].stats
+
+    def _run_msg(self, run: EventRun) -> Any:
+        from aiosugar_interfaces.msg import RunTrace
+
+        return RunTrace(owner=run.owner, seq=run.seq, event=run.event.name, event_id=run.event.id,
+                        trigger_id=run.trigger.id, start=_wall_stamp(run.trigger.stamp),
+                        actions=[self._trace_msg(outcome, run.trigger) for outcome in run.outcomes])
 
     def _trace_msg(self, outcome: ActionOutcome, trigger: Trigger | None) -> Any:
         from aiosugar_interfaces.msg import ActionTrace

@@ -32,10 +32,10 @@ pytestmark = [pytest.mark.processes, pytest.mark.slow]
 class System:
     """The recipe's launcher in a process of its own, ended by PID."""
 
-    def __init__(self) -> None:
+    def __init__(self, recipe: Path = RECIPE) -> None:
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
-        self.proc = subprocess.Popen([sys.executable, str(RECIPE)], stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, env=env, cwd=RECIPE.parent, bufsize=0)
+        self.proc = subprocess.Popen([sys.executable, str(recipe)], stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, env=env, cwd=recipe.parent, bufsize=0)
 
     def wait_ready(self) -> None:
         """Block until the recipe prints ``ready`` (both components active)."""
