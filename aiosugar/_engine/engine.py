@@ -144,9 +144,9 @@ class EventEngine(Owner, AsyncResource):
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
-    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` and, while
-    something subscribes to it, an ``aiosugar_interfaces/msg/RunTrace`` per completed run on
-    ``RUNS_TOPIC`` (``trace=False`` saves that CPU on high-rate events); without one, feed
+    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` and an
+    ``aiosugar_interfaces/msg/RunTrace`` per completed run on ``RUNS_TOPIC``, each only while a
+    subscription is matched with it (``trace=False``: neither publisher is made); without one, feed
     messages yourself with ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` (``aclose``) cancels running actions and waits up to ``shutdown_grace`` seconds.
@@ -516,10 +516,11 @@ class EventEngine(Owner, AsyncResource):
 
     def _traced(self, outcome: ActionOutcome, trigger: Trigger | None) -> None:
         """Hand the outcome to ``on_outcome``, then publish it on the trace topic (when the engine
-        has one): every outcome passes here once, before anyone else sees it."""
+        has one and a subscription is matched with it: the topic is volatile, so an unmatched
+        message reaches nobody): every outcome passes here once, before anyone else sees it."""
         if self._on_outcome is not None:
             self._on_outcome(outcome)
-        if self._trace is None:
+        if self._trace is None or not self._trace.get_subscription_count():
             return
         try:
             self._trace.publish(self._trace_msg(outcome, trigger))
