@@ -237,7 +237,9 @@ class BaseComponent(Owner):
         return any(e.id == event.id for e, _ in (*self._events, *self._routed))
 
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event``'s actions here, whenever the component is active."""
+        """The next run of ``event``'s actions here, whenever the component is active; a task
+        calling it again gets the run right after the one it got last (a loop sees every run:
+        see ``aiosugar._engine.waiters``)."""
         if not self.watches(event):
             raise ValueError(f"event '{event.name}' is not watched by component '{self.node_name}'")
         return await self._runs.wait(event.id, timeout, lambda: (

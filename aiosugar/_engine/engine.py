@@ -556,7 +556,10 @@ class EventEngine(Owner, AsyncResource):
         return self._listeners.listen()
 
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event`` to complete; ``TimeoutError`` if none within ``timeout`` s."""
+        """The next run of ``event`` to complete; ``TimeoutError`` if none within ``timeout`` s.
+        A task calling it again gets the run right after the one it got last, even one that
+        completed between its two calls, so a loop of ``wait_for`` sees every run (up to
+        ``aiosugar._engine.waiters.BACKLOG`` behind, the oldest skipped beyond, logged)."""
         if event.id not in self._watches:
             raise ValueError(f"event '{event.name}' is not watched by {self.owner}")
         if self._host is None:

@@ -23,6 +23,8 @@ class Owner(ABC):
 
     @abstractmethod
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event``'s actions this owner completes. ``ValueError`` when it does
-        not watch ``event``; ``TimeoutError`` when none completes within ``timeout`` seconds
-        (None: no limit); ``EngineStoppedError`` when the owner stops first."""
+        """The next run of ``event``'s actions this owner completes (for a task that waited on
+        it before: the run right after the one it got last, so a loop sees every run).
+        ``ValueError`` when it does not watch ``event``; ``TimeoutError`` when none completes
+        within ``timeout`` seconds (None: no limit); ``EngineStoppedError`` when the owner stops
+        first."""
