@@ -136,13 +136,19 @@ class _Ticker:
         return running
 
 
+#: the topic on which every engine with a node (and tracing on) publishes each completed run as an
+#: ``aiosugar_interfaces/msg/RunTrace``, while something subscribes to it (``aiosugar trace``)
+RUNS_TOPIC = "/aiosugar/runs"
+
+
 class EventEngine(Owner, AsyncResource):
     """Evaluates events over the owner's blackboard and runs their actions.
 
     ``node`` (a bridge node) makes the engine subscribe to the topics its events need and publish
-    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` (``trace=False``
-    saves that CPU on high-rate events); without one, feed messages yourself with
-    ``feed(topic, msg)``. Topic names resolve in the node's namespace
+    an ``aiosugar_interfaces/msg/ActionTrace`` per action run on ``~/action_trace`` and an
+    ``aiosugar_interfaces/msg/RunTrace`` per completed run on ``RUNS_TOPIC``, each only while a
+    subscription is matched with it (``trace=False``: neither publisher is made); without one, feed
+    messages yourself with ``feed(topic, msg)``. Topic names resolve in the node's namespace
     (or ``namespace``). Sync actions run in worker threads, at most ``sync_workers`` at a time.
     Leaving ``async with`` (``aclose``) cancels running actions and waits up to ``shutdown_grace`` seconds.
     ``clock`` (monotonic seconds) ages blackboard entries and times deadlines; replace it to test
@@ -204,6 +210,7 @@ class EventEngine(Owner, AsyncResource):
         #: every action added or executed runs as this binds it (see ``ActionBinder``)
         self._bind = ActionBinder(node, rebind)
         self._trace: Any = None
+        self._run_trace: Any = None
 
     # -- declaration -------------------------------------------------------------------------
 
@@ -276,6 +283,10 @@ class EventEngine(Owner, AsyncResource):
                     from aiosugar_interfaces.msg import ActionTrace
 
                     self._trace = self.node.publisher("~/action_trace", ActionTrace, 100)
+                if self._tracing and self._run_trace is None:
+                    from aiosugar_interfaces.msg import RunTrace
+
+                    self._run_trace = self.node.publisher(RUNS_TOPIC, RunTrace, 100)
                 for key in self._topics:
                     self._subscribe(key)
                 for watch in self._watches.values():
@@ -506,10 +517,11 @@ class EventEngine(Owner, AsyncResource):
 
     def _traced(self, outcome: ActionOutcome, trigger: Trigger | None) -> None:
         """Hand the outcome to ``on_outcome``, then publish it on the trace topic (when the engine
-        has one): every outcome passes here once, before anyone else sees it."""
+        has one and a subscription is matched with it: the topic is volatile, so an unmatched
+        message reaches nobody): every outcome passes here once, before anyone else sees it."""
         if self._on_outcome is not None:
             self._on_outcome(outcome)
-        if self._trace is None:
+        if self._trace is None or not self._trace.get_subscription_count():
             return
         try:
             self._trace.publish(self._trace_msg(outcome, trigger))
@@ -530,6 +542,12 @@ class EventEngine(Owner, AsyncResource):
         self._waiters.resolve(run)
         if self._on_run is not None:
             self._on_run(run)
+        if self._run_trace is not None and self._run_trace.get_subscription_count():
+            try:
+                self._run_trace.publish(self._run_msg(run))
+            except Exception as exc:  # a trace must never stop the engine
+                _limited.log(logging.ERROR, f"run-trace:{self.owner}",
+                             "%s: publishing the run trace failed: %r", self.owner, exc, exc_info=exc)
 
     def runs(self) -> AsyncIterator[EventRun]:
         """Every completed run from now on, in completion order; ends when the engine stops.
@@ -539,7 +557,10 @@ class EventEngine(Owner, AsyncResource):
         return self._listeners.listen()
 
     async def wait_for(self, event: Event, timeout: float | None = None) -> EventRun:
-        """The next run of ``event`` to complete; ``TimeoutError`` if none within ``timeout`` s."""
+        """The next run of ``event`` to complete; ``TimeoutError`` if none within ``timeout`` s.
+        A task calling it again gets the run right after the one it got last, even one that
+        completed between its two calls, so a loop of ``wait_for`` sees every run (up to
+        ``aiosugar._engine.waiters.BACKLOG`` behind, the oldest skipped beyond, logged)."""
         if event.id not in self._watches:
             raise ValueError(f"event '{event.name}' is not watched by {self.owner}")
         if self._host is None:
@@ -589,6 +610,13 @@ class EventEngine(Owner, AsyncResource):
                            "armed": runner is not None and not runner.inert,
                            "stats": dataclasses.asdict(watch.stats), "entries": entries})
         return events
+
+    def _run_msg(self, run: EventRun) -> Any:
+        from aiosugar_interfaces.msg import RunTrace
+
+        return RunTrace(owner=run.owner, seq=run.seq, event=run.event.name, event_id=run.event.id,
+                        trigger_id=run.trigger.id, start=_wall_stamp(run.trigger.stamp),
+                        actions=[self._trace_msg(outcome, run.trigger) for outcome in run.outcomes])
 
     def _trace_msg(self, outcome: ActionOutcome, trigger: Trigger | None) -> Any:
         from aiosugar_interfaces.msg import ActionTrace
