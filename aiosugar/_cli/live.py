@@ -11,7 +11,9 @@ finding a node or a topic by name.
   close matches among what the graph shows.
 - ``NAME`` resolution (nodes and topics alike): ``/full/name`` as it is; a relative name in
   ``--namespace`` when one is given; otherwise ``/NAME``, or else the one node (topic) whose
-  last part is ``NAME`` in any namespace (two or more: a usage error naming them).
+  last part is ``NAME`` in any namespace (two or more: a usage error naming them). A bare name
+  is decided once discovery has had ``BARE_NAME_MIN_S`` s and settled, so that one two systems
+  share is refused rather than taken from the first discovered; a full name is not delayed.
 """
 
 from __future__ import annotations
@@ -39,6 +41,10 @@ DISCOVERY_S = 3.0
 LISTING_MIN_S = 1.0
 #: ... and then until what it lists has not changed for this long (within the deadline)
 LISTING_SETTLE_S = 0.5
+
+#: a bare name is resolved once discovery has had this long (and settled): a node of the same
+#: name in another system may be discovered later than the first one
+BARE_NAME_MIN_S = 1.0
 
 #: how alike a full name must be to be a close match of another (they share their namespaces)
 FULL_NAME_CUTOFF = 0.8
@@ -141,11 +147,18 @@ async def look_for(name: str, namespace: str, known: Callable[[], Iterable[str]]
             found.append(full)
         return full is not None
 
+    start = asyncio.get_running_loop().time()
     try:
         await wait_for_graph(holds, DISCOVERY_S, what, poll=GraphPoll(first=0.02, longest=0.2))
     except GraphTimeoutError:
         return None
-    return found[0]
+    if name.startswith("/") or namespace:
+        return found[0]
+    # a bare name fits one node in any namespace: another system's may not be discovered yet,
+    # so it is resolved again once discovery has settled (two fits are then ambiguous)
+    left = DISCOVERY_S - (asyncio.get_running_loop().time() - start)
+    settled = await listing(lambda: sorted(known()), min_s=min(BARE_NAME_MIN_S, max(0.0, left)))
+    return resolve(name, namespace, settled, what) or found[0]
 
 
 def nodes_serving(node: RosNode, suffix: str) -> list[str]:
@@ -160,8 +173,8 @@ async def find_node(node: RosNode, name: str, namespace: str, suffix: str, what:
     return await find(name, namespace, lambda: nodes_serving(node, suffix), what)
 
 
-async def listing(snapshot: Callable[[], Any]) -> Any:
-    """``snapshot()`` (a graph query) once discovery has had ``LISTING_MIN_S`` s and it has not
+async def listing(snapshot: Callable[[], Any], min_s: float = LISTING_MIN_S) -> Any:
+    """``snapshot()`` (a graph query) once discovery has had ``min_s`` s and it has not
     changed for ``LISTING_SETTLE_S`` s (the command's deadline still applies)."""
     loop = asyncio.get_running_loop()
     start = loop.time()
@@ -171,7 +184,7 @@ async def listing(snapshot: Callable[[], Any]) -> Any:
         now, current = loop.time(), snapshot()
         if current != last:
             last, since = current, now
-        elif now - start >= LISTING_MIN_S and now - since >= LISTING_SETTLE_S:
+        elif now - start >= min_s and now - since >= LISTING_SETTLE_S:
             return current
 
 
