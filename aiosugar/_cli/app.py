@@ -28,7 +28,8 @@ EXIT_FAILURE = 1
 EXIT_USAGE = 2
 #: the modules that register commands on ``app``, imported by ``main`` (in help order)
 COMMAND_MODULES: tuple[str, ...] = ("aiosugar._cli.inspect", "aiosugar._cli.call", "aiosugar._cli.param",
-                                    "aiosugar._cli.lifecycle", "aiosugar._cli.topic")
+                                    "aiosugar._cli.lifecycle", "aiosugar._cli.topic",
+                                    "aiosugar._cli.run")
 
 #: ``--json``: print the listing as one JSON document on stdout instead of tables
 JsonOption = Annotated[bool, typer.Option("--json", help="Print the same data as JSON on stdout.")]

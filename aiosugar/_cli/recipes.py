@@ -3,8 +3,9 @@
 
 - A file is loaded as a module named ``RECIPE_MODULE`` (not ``__main__``), so its
   ``if __name__ == "__main__":`` block does not run; its directory comes first on ``sys.path``,
-  as with ``python recipe.py``. A module is imported by name, the current directory on
-  ``sys.path``, as with ``python -m``.
+  as with ``python recipe.py``; its component classes work in component processes too (each
+  loads the file under the same name, see ``aiosugar._procs.spec``). A module is imported by
+  name, the current directory on ``sys.path``, as with ``python -m``.
 - ``NAME`` (default ``launcher``) is a module attribute: a ``Launcher``, or a function called
   without arguments (``def`` or ``async def``) that returns one.
 - What the recipe prints while it loads goes to stderr, so that stdout carries only the
@@ -147,6 +148,9 @@ def _load_file(ref: RecipeRef) -> ModuleType:
     except SystemExit as error:
         sys.modules.pop(RECIPE_MODULE, None)
         raise _failed(ref, f"exited while importing (code {error.code!r})", error) from None
+    from aiosugar._procs import spec
+
+    spec.add_file_module(RECIPE_MODULE, str(path))
     return module
 
 

@@ -119,6 +119,9 @@ class Launcher(AsyncResource):
         self._bridged: dict[str, list[Event]] = {}
         #: set by the ``shutdown`` action; ``bringup()`` returns when it is
         self.shutdown_requested = asyncio.Event()
+        #: called on the loop with ``(component, state)`` at each state a component takes while
+        #: the launcher runs (see ``_tell_state``); append before ``async with`` or at any time
+        self.state_listeners: list[Callable[[str, str], None]] = []
 
     @property
     def namespace(self) -> str:
@@ -256,11 +259,12 @@ class Launcher(AsyncResource):
         self._encoded = specs
         for component in in_child:  # from now on its declaration: what is set on it is refused
             component._runs_elsewhere(True)
-        modules = {type(component).__module__ for component in in_child} - {"__main__"}
+        # a module loaded from a file under a name of its own is loaded by each child from its file
+        modules = {type(component).__module__ for component in in_child} - {"__main__", *spec.file_modules()}
         self._processes = ComponentProcesses(specs, self._respawn_policy, self._liveness_timeout,
                                              self.activation_timeout, ready=self._answering,
                                              preload=tuple(sorted(modules)), respec=self._respec,
-                                             on_change=self._process_changed)
+                                             on_change=self._process_changed, on_state=self._tell_state)
         self._processes.prepare()  # the fork server imports while the launcher starts its bridge
         zombies = asyncio.ensure_future(_shm.sweep_zombies())  # what killed participants left
         bridge = Bridge(executor=self.executor)
@@ -399,6 +403,24 @@ class Launcher(AsyncResource):
         if monitor is not None:
             getattr(monitor, f"component_{what}")(name)
 
+    def _tell_state(self, name: str, state: str) -> None:
+        """Tell every ``state_listeners`` entry that component ``name`` is in ``state``: a
+        component in this process from its attachment (``unconfigured``) on, each lifecycle
+        label as its node takes it (transition states such as ``configuring`` included) until it
+        is ``finalized`` at shutdown; a component process ``spawning`` when it is being started
+        (again, for a respawn), each state its process reports, ``exited`` once it ended. Told in
+        the order they happen; a listener that raises is logged and the others are still told."""
+        for listener in list(self.state_listeners):
+            try:
+                listener(name, state)
+            except Exception:
+                log.exception("a state listener failed on component '%s' %s", name, state)
+
+    def _pid_of(self, name: str) -> int | None:
+        """The pid of ``name``'s current process (None: it runs here, or has no process yet)."""
+        process = self._processes.get(name)
+        return None if process is None else process.pid
+
     def _component_routes(self, plan: RoutingPlan) -> dict[str, list[tuple[Event, list[Action]]]]:
         """Per component, the events it watches: its topic events and its side of each bridge."""
         routed = {name: [(r.event, list(r.actions)) for r in routes]
@@ -484,6 +506,8 @@ class Launcher(AsyncResource):
 
         component.run_listeners.append(ran)
         self._run_listeners.append((component, ran))
+        node.state_listeners.append(functools.partial(self._tell_state, component.node_name))
+        self._tell_state(component.node_name, node.state.label)
         if component.node_name in self._log_levels:
             node.set_log_level(self._log_levels[component.node_name])
 

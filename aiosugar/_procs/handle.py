@@ -67,13 +67,16 @@ class ComponentProcess:
                  launch: Launch | None = None, command_timeout: float = 60.0,
                  config: str | None = None,
                  on_beat: Callable[[ComponentProcess], None] | None = None,
-                 on_run: Callable[[ComponentProcess, dict[str, Any]], None] | None = None) -> None:
+                 on_run: Callable[[ComponentProcess, dict[str, Any]], None] | None = None,
+                 on_state: Callable[[ComponentProcess, str], None] | None = None) -> None:
         """``launch`` starts the OS process (``exec_process`` by default; a ``ForkServer``'s
         ``spawn`` forks it from a template). A lifecycle command not answered within
         ``command_timeout`` s (plus a restart's ``wait_time``) raises ``TimeoutError``.
         ``config``: the configuration state ``spec`` carries, if it is not the declared one.
         ``on_beat`` and ``on_run`` are called (on the loop) with each heartbeat and each run
-        report of this process's control pipe."""
+        report of this process's control pipe; ``on_state`` with each ``lifecycle_state`` it
+        takes: ``spawning`` when ``spawn`` starts, every state the child reports (transition
+        states included), ``exited`` once it ended."""
         self.name = name
         self.command_timeout = command_timeout
         self.spec = spec
@@ -88,6 +91,7 @@ class ComponentProcess:
         self.on_exit = on_exit
         self._on_beat = on_beat
         self._on_run = on_run
+        self._on_state = on_state
         #: the last primary lifecycle state (not a transition) the child reported before it ended
         self.last_state = "spawning"
         #: set once it answered on execute_method (the launcher's ping): calls wait for it
@@ -120,6 +124,7 @@ class ComponentProcess:
 
     async def spawn(self) -> None:
         """Start the child and return once its component is attached (unconfigured)."""
+        self._set_state("spawning")
         launching = asyncio.ensure_future(self._launch())
         try:
             self._proc, control_read = await asyncio.shield(launching)
@@ -280,7 +285,7 @@ class ComponentProcess:
                 except Exception:  # the reader must outlive any report
                     log.exception("component '%s': handling its control report failed", self.name)
             elif "state" in message:
-                self._state = str(message["state"])
+                self._set_state(str(message["state"]))
                 if self._state in _PRIMARY_STATES:
                     self.last_state = self._state
                 self._attached.set()
@@ -296,7 +301,7 @@ class ComponentProcess:
         assert self._proc is not None
         self.returncode = await self._proc.wait()
         await asyncio.gather(*self._tasks[:2], return_exceptions=True)  # its last output and replies
-        self._state = "exited"
+        self._set_state("exited")
         error = ProcessExitedError(self._exit_text("during the command"))
         for future in self._pending.values():
             if not future.done():
@@ -305,6 +310,14 @@ class ComponentProcess:
             log.error("%s", self._exit_text("unexpectedly"))
             if self.on_exit is not None:
                 self.on_exit(self)
+
+    def _set_state(self, state: str) -> None:
+        self._state = state
+        if self._on_state is not None:
+            try:
+                self._on_state(self, state)
+            except Exception:  # the control reader and the exit watch must outlive any listener
+                log.exception("component '%s': a state listener failed", self.name)
 
     @property
     def how_it_ended(self) -> str:

@@ -7,13 +7,18 @@ pickle carries the component as its class (by import path), its constructor argu
 was set on it since (see ``BaseComponent.__reduce__``); the component's bound methods in the
 routed actions resolve to the instance constructed in the child. A class defined in the recipe
 file works: the child imports that file as ``__mp_main__`` (guarded by ``if __name__ ==
-"__main__"``, as with ``multiprocessing``) and makes it its ``__main__`` before unpickling.
+"__main__"``, as with ``multiprocessing``) and makes it its ``__main__`` before unpickling. So
+does a class of a module loaded from a file under a name that cannot be imported (``aiosugar
+run recipe.py`` loads the recipe as ``__aiosugar_recipe__``): once ``add_file_module`` names it,
+each spec that refers to it has the child load that file under the same name first (not as
+``__main__``: its ``if __name__ == "__main__":`` block does not run there either).
 """
 
 from __future__ import annotations
 
 import base64
 import binascii
+import importlib.util
 import json
 import os
 import pickle
@@ -27,6 +32,8 @@ from aiosugar._engine.action import Action
 from aiosugar._engine.events import Event
 
 _LENGTH_BYTES = 8
+#: modules loaded from a file under a name that cannot be imported: name → the file's path
+_file_modules: dict[str, str] = {}
 #: a header or spec larger than this is refused (a corrupt length, not a recipe)
 _MAX_FRAME = 1 << 30
 
@@ -49,6 +56,22 @@ class ProcessSpec:
     #: the level and format aiosugar logs with in the launcher's process (``_core.logs``)
     logging_level: int = 20
     log_format: str | None = None
+
+
+def add_file_module(name: str, path: str) -> None:
+    """Component processes load the file ``path`` as module ``name`` (before unpickling a spec
+    that names it): for a module this process loaded from that file under a name that
+    ``import`` does not find, such as a recipe loaded by the command line."""
+    _file_modules[name] = os.path.abspath(path)
+
+
+def file_modules() -> tuple[str, ...]:
+    """The names given to ``add_file_module``."""
+    return tuple(_file_modules)
+
+
+def _files_named(payload: bytes) -> dict[str, str]:
+    return {name: path for name, path in _file_modules.items() if name.encode() in payload}
 
 
 def config_state(component: Any) -> str:
@@ -87,7 +110,8 @@ def encode(spec: ProcessSpec) -> bytes:
     # a config state reported by a child names the recipe's classes by its ``__mp_main__``
     needs_main = b"__main__" in payload or (spec.config is not None and b"__mp_main__" in
                                             base64.b64decode(spec.config))
-    header = {"sys_path": list(sys.path), "main": _main_reference() if needs_main else {}}
+    header = {"sys_path": list(sys.path), "main": _main_reference() if needs_main else {},
+              "files": _files_named(payload)}
     return _frame(json.dumps(header).encode()) + _frame(payload)
 
 
@@ -98,8 +122,10 @@ def with_config(encoded: bytes, config: str) -> bytes:
     length = int.from_bytes(encoded[:_LENGTH_BYTES], "big")
     header = json.loads(encoded[_LENGTH_BYTES:_LENGTH_BYTES + length])
     header["config"] = config
-    if not header["main"] and b"__mp_main__" in base64.b64decode(config):
+    state = base64.b64decode(config)
+    if not header["main"] and b"__mp_main__" in state:
         header["main"] = _main_reference()  # the state names the recipe's classes
+    header["files"] = {**header.get("files", {}), **_files_named(state)}
     return _frame(json.dumps(header).encode()) + encoded[_LENGTH_BYTES + length:]
 
 
@@ -149,6 +175,8 @@ def read(fd: int) -> ProcessSpec:
     main = header["main"]
     if main:
         _import_main(main)
+    for name, path in header.get("files", {}).items():
+        _load_file_module(name, path)
     spec = pickle.loads(_read_frame(fd))
     if not isinstance(spec, ProcessSpec):
         raise ValueError(f"expected a ProcessSpec on stdin, got {type(spec).__name__}")
@@ -178,6 +206,28 @@ def _import_main(main: dict[str, str]) -> None:
     module = types.ModuleType("__mp_main__")
     module.__dict__.update(namespace)
     sys.modules["__main__"] = sys.modules["__mp_main__"] = module
+
+
+def _load_file_module(name: str, path: str) -> None:
+    """Load ``path`` as module ``name`` (once: a module of that name already here is kept);
+    what it raises is raised (the child reports it and exits)."""
+    global _importing_main
+    if name in sys.modules:
+        return
+    module_spec = importlib.util.spec_from_file_location(name, path)
+    if module_spec is None or module_spec.loader is None:
+        raise ImportError(f"cannot load {path} as module {name}", name=name, path=path)
+    module = importlib.util.module_from_spec(module_spec)
+    sys.modules[name] = module
+    _importing_main = True
+    try:
+        module_spec.loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    finally:
+        _importing_main = False
+    _file_modules[name] = path
 
 
 def _read_frame(fd: int) -> bytes:

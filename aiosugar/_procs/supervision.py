@@ -49,7 +49,8 @@ class ComponentProcesses:
                  ready: Callable[[str], Awaitable[None]] | None = None,
                  preload: tuple[str, ...] = (),
                  respec: Callable[[str, str], bytes] | None = None,
-                 on_change: Callable[[str, str], None] | None = None) -> None:
+                 on_change: Callable[[str, str], None] | None = None,
+                 on_state: Callable[[str, str], None] | None = None) -> None:
         """``ready(name)`` is awaited, beside the activation, before a respawned process counts as
         back (the launcher's own bringup awaits it beside its activation phase). ``preload``: the
         modules of the component classes, which the fork server imports once for every child.
@@ -58,7 +59,9 @@ class ComponentProcesses:
         ``on_change(name, what)`` is told, on the loop, when a process died unexpectedly and is
         to be respawned (``down``), when its new process is attached (``back``; configured and
         activated next, if it was active), or when it will not come back (``gone``: no respawn
-        policy, exit code 0, or given up on)."""
+        policy, exit code 0, or given up on). ``on_state(name, state)`` is told, on the loop, every
+        ``lifecycle_state`` of ``name``'s current process (``ComponentProcess``'s ``on_state``;
+        a replaced process's are not told)."""
         forking = specs and os.environ.get(SPAWN_ENV, "fork") == "fork"
         self._forkserver = ForkServer((*PRELOAD, *preload)) if forking else None
         self._start_timeout = start_timeout
@@ -72,6 +75,7 @@ class ComponentProcesses:
         #: per name with a respawn under way: settled when it is back or given up on
         self._comebacks: dict[str, asyncio.Future[None]] = {}
         self._on_change = on_change
+        self._on_state = on_state
         self._respawner: Respawner | None = None
         self._liveness: Liveness | None = None
         self._giveup: Any = None
@@ -93,7 +97,11 @@ class ComponentProcesses:
         launch = None if self._forkserver is None else functools.partial(self._forkserver.spawn, name)
         return ComponentProcess(name, spec, on_exit=self._exited, launch=launch,
                                 command_timeout=self._start_timeout, config=config, on_beat=self._beat,
-                                on_run=self._run)
+                                on_run=self._run, on_state=self._state_changed)
+
+    def _state_changed(self, process: ComponentProcess, state: str) -> None:
+        if self._on_state is not None and self._processes.get(process.name, process) is process:
+            self._on_state(process.name, state)
 
     def on_runs(self, name: str, sink: Callable[[dict[str, Any], int], None]) -> None:
         """Hand the run reports of ``name``'s processes (current and respawned) to ``sink``, with
