@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from aiosugar._cli.app import EXIT_FAILURE, EXIT_USAGE, CliError, JsonOption, app
+from aiosugar._cli.app import EXIT_FAILURE, EXIT_USAGE, CliError, JsonOption, app, close_matches
 from aiosugar._cli.live import DEFAULT_TIMEOUT_S, NamespaceOption, TimeoutOption, check_timeout
 from aiosugar._cli.output import print_json, print_text
 
@@ -97,13 +97,31 @@ async def call_method(node: RosNode, component: str, method: str, kwargs: dict[s
     request = method_request(method, kwargs, f"'{method}'")
     response = await service_call(node, ExecuteMethod, f"{component}/execute_method", request)
     if not response.success and _NO_SUCH_METHOD in response.error_msg:
-        raise CliError(f"unknown method '{method}' of component '{component}' (only methods decorated "
-                       "with @component_action or @component_fallback can be called)", EXIT_USAGE)
+        raise unknown_method(method, component, response.error_msg)
     try:
         return result_of(response, component, method)
     except RemoteActionError as error:
         raise CliError(f"'{method}' of component '{component}' failed: {response.error_msg or error}",
                        EXIT_FAILURE) from None
+
+
+def unknown_method(method: str, component: str, refusal: str) -> CliError:
+    """The usage error of ``method``, which ``component`` refused as unknown with ``refusal``
+    (its ``error_msg``): its close matches among the methods the refusal lists (an older server
+    lists none)."""
+    from aiosugar._component.execute_method import METHODS_ARE
+
+    _, found, listed = refusal.partition(METHODS_ARE)
+    methods = [name for name in listed.split(", ") if name.isidentifier()] if found else []
+    matches = close_matches(method, methods)
+    if matches:
+        hint = f"close matches: {', '.join(matches)}"
+    elif methods:
+        hint = (f"none of its {len(methods)} method(s) decorated with @component_action or "
+                "@component_fallback is like it")
+    else:
+        hint = "only methods decorated with @component_action or @component_fallback can be called"
+    return CliError(f"unknown method '{method}' of component '{component}' ({hint})", EXIT_USAGE)
 
 
 def _first_line(error: Exception) -> str:

@@ -46,6 +46,10 @@ MAX_JSON_DEPTH = 64
 #: how much of a peer's input an error message or log line quotes
 _ECHO_CHARS = PEER_TEXT_LIMIT
 _MAX_NAME = 256
+#: what introduces, in an unknown method's refusal, the names of the methods a component serves
+METHODS_ARE = "; its methods are: "
+#: how many of them the refusal lists at most
+_LISTED_METHODS = 200
 #: how ``answer`` says what a method raised (``'name' raised Kind: message``)
 _RAISED = re.compile(r"'(?P<name>[^']*)' raised (?P<kind>[A-Za-z_]\w*): ")
 
@@ -89,12 +93,24 @@ def parse_kwargs(kwargs_json: str, max_bytes: int = MAX_REQUEST_BYTES,
     return kwargs
 
 
+def exposed(component: Any) -> list[str]:
+    """The names of ``component``'s methods decorated with ``@component_action`` or
+    ``@component_fallback`` (what its ``execute_method`` serves), sorted."""
+    return sorted(name for name in dir(type(component))
+                  if not name.startswith("__") and action_info(getattr(type(component), name, None)))
+
+
 def checked(component: Any, name: str, kwargs_json: str) -> tuple[str | None, dict[str, Any]]:
     """Why a request for ``name`` with ``kwargs_json`` is refused (no such decorated method of
-    ``component``, or unreadable arguments), or None, with the keyword arguments to call it with."""
+    ``component``, or unreadable arguments), or None, with the keyword arguments to call it with.
+    An unknown name's refusal ends with ``METHODS_ARE`` and the methods it serves, comma
+    separated (the first ``_LISTED_METHODS``; a client reads its close matches there)."""
     if len(name) > _MAX_NAME or action_info(getattr(type(component), name, None)) is None:
+        names = exposed(component)
+        listed = ", ".join(names[:_LISTED_METHODS]) + (", ..." if len(names) > _LISTED_METHODS else "")
         return (f"component '{component.node_name}' does not have a method with requested name "
-                f"'{bounded(name)}' decorated with @component_action or @component_fallback"), {}
+                f"'{bounded(name)}' decorated with @component_action or @component_fallback"
+                f"{METHODS_ARE}{listed}"), {}
     try:
         return None, parse_kwargs(kwargs_json, getattr(component, "max_request_bytes", MAX_REQUEST_BYTES),
                                   getattr(component, "max_json_depth", MAX_JSON_DEPTH))

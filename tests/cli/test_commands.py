@@ -121,8 +121,14 @@ def test_call_runs_a_component_action_in_either_process(system: System) -> None:
 def test_call_bad_input_and_failures(system: System) -> None:
     assert refused(2, "call", "countr", "add", "a=1") == (
         "aiosugar: unknown component 'countr' (close matches: counter)")
-    line = refused(2, "call", "counter", "ad", "a=1")
-    assert line.startswith("aiosugar: unknown method 'ad' of component '/cli/counter'")
+    # an unknown method, in either placement: its close matches among what execute_method serves
+    assert refused(2, "call", "counter", "ad", "a=1") == (
+        "aiosugar: unknown method 'ad' of component '/cli/counter' (close matches: add)")
+    assert refused(2, "call", "worker", "gret", "name=x") == (
+        "aiosugar: unknown method 'gret' of component '/cli/worker' (close matches: greet, restart)")
+    assert refused(2, "call", "worker", "custom_on_activate") == (
+        "aiosugar: unknown method 'custom_on_activate' of component '/cli/worker' (none of its 10 "
+        "method(s) decorated with @component_action or @component_fallback is like it)")
     assert refused(2, "call", "counter", "add", "a") == (
         "aiosugar: argument 'a' is not KEY=VALUE (a keyword and its value)")
     assert refused(2, "call", "counter", "add", "--kwargs", "[1]") == (

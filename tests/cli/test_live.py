@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from aiosugar._cli.app import EXIT_USAGE, CliError
-from aiosugar._cli.call import parse_arguments
+from aiosugar._cli.call import parse_arguments, unknown_method
 from aiosugar._cli.live import resolve, unknown_name, visible
 from aiosugar._cli.param import parse_value, shown
 from aiosugar._cli.topic import parse_fields, rate_of
@@ -77,3 +77,20 @@ def test_the_rate_of_arrival_times() -> None:
     assert measured["rate_hz"] == pytest.approx(7.5)
     period = measured["period_s"]
     assert period["min"] == pytest.approx(0.1) and period["max"] == pytest.approx(0.2)
+
+
+def test_an_unknown_method_is_matched_among_those_the_refusal_lists() -> None:
+    from aiosugar._component.execute_method import METHODS_ARE
+
+    refusal = ("component 'c' does not have a method with requested name 'strat' decorated with "
+               f"@component_action or @component_fallback{METHODS_ARE}restart, start, stop")
+    assert unknown_method("strat", "/c", refusal).message == (
+        "unknown method 'strat' of component '/c' (close matches: start, restart)")
+    assert unknown_method("zzz", "/c", refusal).message == (
+        "unknown method 'zzz' of component '/c' (none of its 3 method(s) decorated with @component_action "
+        "or @component_fallback is like it)")
+    older = "component 'c' does not have a method with requested name 'strat'"  # lists nothing
+    assert unknown_method("strat", "/c", older).message == (
+        "unknown method 'strat' of component '/c' (only methods decorated with @component_action or "
+        "@component_fallback can be called)")
+    assert unknown_method("x", "/c", refusal).code == EXIT_USAGE

@@ -137,6 +137,8 @@ async def test_execute_method_bad_input_and_the_component_keeps_serving(ros: Bri
     assert not unknown.success and "does not have a method" in unknown.error_msg
     hidden = await execute(manager, "echo", "not_an_action")
     assert not hidden.success and "does not have a method" in hidden.error_msg
+    served = hidden.error_msg.partition("; its methods are: ")[2].split(", ")  # for close matches
+    assert "returns" in served and "not_an_action" not in served and served == sorted(served)
     request = ExecuteMethod.Request(name="returns", kwargs_json="{not json")
     invalid = await call(manager, "/echo/execute_method", ExecuteMethod, request)
     assert not invalid.success and "invalid kwargs_json" in invalid.error_msg
