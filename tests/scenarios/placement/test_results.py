@@ -304,7 +304,7 @@ async def test_a_run_report_over_the_channel_limit_leaves_the_trigger_messages_o
     run = EventRun(Trigger(big, {"big": UInt8MultiArray(data=bytes(LINE_LIMIT))}, {"/big": 7}, 1.0),
                    [ActionOutcome("pair", 1.0, 2.0, result=[1.0, "a"]),
                     ActionOutcome("message", 1.0, 2.0, result=Float64(data=2.0))])
-    encoded = run_line(run)
+    encoded = run_line(run, 1)
     assert len(encoded) <= LINE_LIMIT
     runs = RemoteRuns({big.id: (big, 2)})
     pending = asyncio.ensure_future(runs.wait_for(big, 5))
