@@ -112,9 +112,9 @@ async def systems_of(node: RosNode, budget: float, wait: float = 0.0) -> list[di
     service is asked as soon as the graph shows it; the listing is complete once ``wait`` s have
     passed, the graph has shown at least one and no new one for ``PS_SETTLE_S`` s (none after
     ``PS_DISCOVERY_S`` s, or ``wait``: empty), and every system asked has answered or spent
-    ``budget`` s (its ``error`` then says so). Not guaranteed: a system whose discovery takes
-    longer than that (a lost discovery reply is repeated after the participants' announcement
-    period, 0.5 s with aiosugar's fast-discovery profile) is not listed; ``wait`` bounds that.
+    ``budget`` s (its ``error`` then says so). Not guaranteed: a system whose services the graph
+    shows later than that is not listed (see docs/benchmarks.md for how long discovery takes);
+    ``wait`` bounds that.
     The graph has no change event to wait on: it is read every 20 ms."""
     loop = asyncio.get_running_loop()
     start = loop.time()
