@@ -1,5 +1,5 @@
 # One completed run of an event (a trigger and the outcomes of its actions, in order), published
-# on the owner's event_runs topic when the run completes.
+# by its owner's engine on /aiosugar/runs when the run completes, while something subscribes.
 # Fully qualified name of the node whose engine ran it.
 string owner
 # The owner's run number: 1, 2, ... for each run it completes, in completion order (it starts
