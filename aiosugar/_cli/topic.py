@@ -133,7 +133,7 @@ def echo_command(topic: _TopicArgument, count: _Count = None, json_output: JsonO
     try:
         run(work, limit, f"echo '{topic}'")
     except CliError as error:
-        raise _short(error, progress[0], count) from None
+        raise short_of(error, progress[0], count) from None
 
 
 @topic_app.command("hz")
@@ -168,7 +168,7 @@ def hz_command(topic: _TopicArgument,
     try:
         measured = run(work, timeout, f"measure the rate of '{topic}'")
     except CliError as error:
-        raise _short(error, progress[0], count) from None
+        raise short_of(error, progress[0], count) from None
     if json_output:
         print_json(measured)
     else:
@@ -341,10 +341,12 @@ def rate_of(stamps: list[float]) -> dict[str, Any]:
                          "std_dev": statistics.pstdev(periods)}}
 
 
-def _short(error: CliError, received: int, count: int | None) -> CliError:
-    """A missed deadline says how many of the messages came."""
+def short_of(error: CliError, received: int, count: int | None,
+             what: str = "message(s) received") -> CliError:
+    """``error``, or when it is a missed deadline of a command waiting for ``count`` items, the
+    same saying how many came (``"<received> of <count> <what>"``)."""
     if error.code == EXIT_FAILURE and count is not None and error.message.endswith("(--timeout)"):
-        return CliError(f"{error.message}: {received} of {count} message(s) received", EXIT_FAILURE)
+        return CliError(f"{error.message}: {received} of {count} {what}", EXIT_FAILURE)
     return error
 
 

@@ -26,10 +26,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from aiosugar._cli.app import EXIT_FAILURE, CliError, JsonOption, app
+from aiosugar._cli.app import CliError, JsonOption, app
 from aiosugar._cli.live import DEFAULT_TIMEOUT_S, check_timeout, run
 from aiosugar._cli.output import console
-from aiosugar._cli.topic import check_count, deadline
+from aiosugar._cli.topic import check_count, deadline, short_of
 
 if TYPE_CHECKING:
     from aiosugar.ros.abc import RosNode
@@ -87,10 +87,7 @@ def trace_command(event: _Event = None, owner: _Owner = None, count: _Count = No
     try:
         run(work, limit, "trace")
     except CliError as error:
-        if error.code == EXIT_FAILURE and count is not None and error.message.endswith("(--timeout)"):
-            raise CliError(f"{error.message}: {progress.shown} of {count} run(s) seen"
-                           f"{progress.gaps_text()}", EXIT_FAILURE) from None
-        raise
+        raise short_of(error, progress.shown, count, f"run(s) seen{progress.gaps_text()}") from None
     if progress.lost:
         sys.stderr.write(f"{progress.gaps_text().strip('; ')}\n")
 
