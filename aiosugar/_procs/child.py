@@ -102,7 +102,7 @@ class Session:
         self.bye = False
         #: stdin ended without a ``bye``: the launcher died
         self.orphaned = False
-        #: the shared-memory files the process used, read when it started shutting down
+        #: the shared-memory files the process used, read when it started shutting down orphaned
         self.files: set[str] = set()
 
 
@@ -187,8 +187,8 @@ async def _serve(process_spec: spec.ProcessSpec, control_fd: int, session: Sessi
             # participant while it removes a peer that vanished (a SIGKILLed launcher), spinning
             # with the GIL held, so the deadline is faulthandler's C thread (it needs no GIL).
             faulthandler.dump_traceback_later(SHUTDOWN_DEADLINE_S, exit=True)
-            session.files = await _shm.snapshot(os.getpid())
             if session.orphaned:  # that deadlock's case: whatever happens next, leave no segment
+                session.files = await _shm.snapshot(os.getpid())
                 _shm.remove_own_segments(session.files)
             for task in (reading, *running):  # shutting down: commands in flight end here
                 task.cancel()
